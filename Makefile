@@ -1,0 +1,38 @@
+# Set-up and everyday entry points. `make demo` and `make test` do all set-up on a fresh machine.
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+SPINUP := $(VENV)/bin/spinup
+JOBS   ?= 2
+
+.PHONY: install demo test test-all bench clean-store
+
+install: $(STAMP)
+
+$(PY):
+	@$(PYTHON) -c 'import sys; assert sys.version_info[:2] == (3, 11), "spinup needs Python 3.11 (bpy 5.0.1); found " + sys.version.split()[0]'
+	$(PYTHON) -m venv $(VENV)
+
+# Reinstall only when the project's requirements change.
+$(STAMP): pyproject.toml | $(PY)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[dask,test]'
+	@touch $@
+
+demo: $(STAMP)
+	$(SPINUP) make workflows/demo.toml -j $(JOBS)
+	$(SPINUP) export workflows/demo.toml out/demo
+	@echo "demo results: $(CURDIR)/out/demo/<character>/<task>/ (store: $(CURDIR)/.spinup)"
+
+test: $(STAMP)
+	$(PY) -m pytest -q -m "not slow"
+
+test-all: $(STAMP)
+	$(PY) -m pytest -q
+
+bench: $(STAMP)
+	$(PY) -m tests.bench.run
+
+clean-store:
+	rm -rf .spinup out

@@ -1,0 +1,131 @@
+"""Executors: where task specs run. Local worker processes (default) or a Dask distributed cluster.
+
+Both run ``spinup.worker.execute`` on a spec and hand back a ``concurrent.futures.Future`` of its
+result dict; workers publish straight into the shared store, so results never travel as bytes.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import queue as _queue
+from typing import Any
+
+from spinup.errors import UsageError
+
+_EVENTS = None  # set in each local worker process by _init_worker
+
+
+def _init_worker(events) -> None:
+    global _EVENTS
+    _EVENTS = events
+
+
+def _emit(event: dict[str, Any]) -> None:
+    if _EVENTS is not None:
+        try:
+            _EVENTS.put_nowait(event)
+        except Exception:  # noqa: BLE001 - progress is best effort
+            pass
+
+
+def _run_local(spec: dict[str, Any]) -> dict[str, Any]:
+    from spinup.worker import execute
+
+    return execute(spec, emit=_emit)
+
+
+class LocalExecutor:
+    """Run specs in up to `jobs` worker processes on this machine (started on first use)."""
+
+    name = "local"
+
+    def __init__(self, jobs: int = 1):
+        if jobs < 1:
+            raise UsageError(f"-j {jobs}: expected at least 1 worker")
+        self.jobs = jobs
+        self._pool: cf.ProcessPoolExecutor | None = None
+        self._events = None
+
+    def _start(self) -> cf.ProcessPoolExecutor:
+        if self._pool is None:
+            import multiprocessing as mp
+
+            # forkserver: workers start from a clean process, not a fork of this threaded one.
+            ctx = mp.get_context("forkserver")
+            self._events = ctx.Queue()
+            self._pool = cf.ProcessPoolExecutor(self.jobs, mp_context=ctx, initializer=_init_worker,
+                                                initargs=(self._events,))
+        return self._pool
+
+    def submit(self, spec: dict[str, Any]) -> cf.Future:
+        return self._start().submit(_run_local, spec)
+
+    def events(self) -> list[dict[str, Any]]:
+        """Drain the progress events workers sent since the last call."""
+        out = []
+        while self._events is not None:
+            try:
+                out.append(self._events.get_nowait())
+            except (_queue.Empty, OSError, ValueError):
+                break
+        return out
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+
+class DaskExecutor:
+    """Run specs on a Dask distributed cluster: the one at `address`, or a LocalCluster of `workers`."""
+
+    name = "dask"
+
+    def __init__(self, address: str | None = None, workers: int = 2):
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError:
+            raise UsageError("--executor dask needs the dask extra: pip install 'spinup[dask]'") from None
+        self._cluster = None
+        if address:
+            self.client = Client(address, timeout="10s")
+        else:
+            # One thread per worker: a task redirects its process's stdout/stderr to its log.
+            self._cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                         dashboard_address=None, silence_logs=40)
+            self.client = Client(self._cluster)
+
+    def submit(self, spec: dict[str, Any]) -> cf.Future:
+        from spinup.worker import execute
+
+        fut: cf.Future = cf.Future()
+        dfut = self.client.submit(execute, spec, pure=False, key=f"spinup-{spec['task']}-{spec['key']}")
+
+        def done(d) -> None:
+            try:
+                fut.set_result(d.result())
+            except Exception as e:  # noqa: BLE001 - surface worker loss as a failed future
+                fut.set_exception(e)
+
+        dfut.add_done_callback(done)
+        fut._dask = dfut  # type: ignore[attr-defined]  keep the dask future alive until it resolves
+        return fut
+
+    def events(self) -> list[dict[str, Any]]:
+        return []
+
+    def close(self) -> None:
+        self.client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+
+
+def make_executor(kind: str, jobs: int, scheduler: str | None):
+    """Return the executor named on the command line."""
+    if kind == "local":
+        if scheduler:
+            raise UsageError("--scheduler is only meaningful with --executor dask")
+        return LocalExecutor(jobs)
+    if kind == "dask":
+        return DaskExecutor(scheduler, workers=jobs if jobs > 1 else 2)
+    raise UsageError(f"--executor {kind!r}: expected local or dask")

@@ -1,0 +1,96 @@
+"""The task DAG a workflow builds: source files, task nodes, and named targets over them."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable, Union
+
+from spinup.errors import UsageError
+from spinup.task import Params
+
+
+@dataclass(frozen=True)
+class Source:
+    """A user file a task reads; `role` names where it came from (e.g. "characters[0].drawing")."""
+
+    path: Path
+    role: str
+
+
+@dataclass(eq=False)
+class Node:
+    """One task invocation: which task, for which target, with which params and inputs."""
+
+    task: str
+    target: str
+    params: Params
+    inputs: dict[str, Union[Source, "Node", None]]
+
+    @property
+    def id(self) -> str:
+        return f"{self.target}:{self.task}"
+
+    def upstream(self) -> list["Node"]:
+        return [v for v in self.inputs.values() if isinstance(v, Node)]
+
+
+@dataclass
+class Graph:
+    """Nodes by id plus targets: a target name -> the nodes it asks for (their upstream comes along)."""
+
+    nodes: dict[str, Node] = field(default_factory=dict)
+    targets: dict[str, list[Node]] = field(default_factory=dict)
+
+    def add(self, task: str, target: str, params: Params, **inputs: Source | Node | None) -> Node:
+        """Add a node (once per target and task) and return it."""
+        node = Node(task, target, params, inputs)
+        if node.id in self.nodes:
+            raise ValueError(f"task {task} added twice for target {target}")
+        self.nodes[node.id] = node
+        return node
+
+    def target(self, name: str, nodes: Iterable[Node]) -> None:
+        """Name a target that asks for `nodes`."""
+        self.targets.setdefault(name, []).extend(nodes)
+
+    def select(self, names: Iterable[str] = (), until: str | None = None) -> list[Node]:
+        """Return the nodes the targets need in dependency order; `until` ends each chain at that task."""
+        names = list(names) or list(self.targets)
+        unknown = [n for n in names if n not in self.targets]
+        if unknown:
+            raise UsageError(f"unknown target {unknown[0]!r}; expected CHAR, CHAR/MOTION or CHAR/MOTION/CAMERA "
+                             f"from the job (e.g. {', '.join(list(self.targets)[:4])})")
+        if until is not None and until not in {n.task for n in self.nodes.values()}:
+            raise UsageError(f"--until {until!r} is not a task of this workflow; expected one of "
+                             f"{', '.join(sorted({n.task for n in self.nodes.values()}))}")
+        order: list[Node] = []
+        seen: set[str] = set()
+
+        def visit(n: Node) -> None:
+            if n.id in seen:
+                return
+            seen.add(n.id)
+            for u in n.upstream():
+                visit(u)
+            order.append(n)
+
+        for name in names:
+            wanted = self.targets[name]
+            if until is not None:
+                closure = _closure(wanted)
+                wanted = [n for n in closure if n.task == until]
+            for n in wanted:
+                visit(n)
+        return order
+
+
+def _closure(nodes: Iterable[Node]) -> list[Node]:
+    out: dict[str, Node] = {}
+    stack = list(nodes)
+    while stack:
+        n = stack.pop()
+        if n.id not in out:
+            out[n.id] = n
+            stack.extend(n.upstream())
+    return list(out.values())

@@ -1,0 +1,175 @@
+"""Job files: the TOML users edit — characters, motions, cameras, a preset, parameter overrides.
+
+    preset = "fast"
+    [[characters]]
+    name = "char1"
+    drawing = "char1/texture.png"     # paths are relative to the job file
+    mask = "char1/mask.png"           # optional
+    joints = "char1/char_cfg.yaml"    # optional (AnimatedDrawings format)
+    [characters.params.prepare]       # optional, this character only
+    margin = 0.1
+    [[motions]]
+    name = "dab"
+    bvh = "motions/dab.bvh"
+    [[cameras]]
+    name = "front"
+    [params.prepare]                  # every character
+    resolution = 512
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from spinup.errors import JobError
+from spinup.task import Params, get_task
+
+NAME = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
+RESERVED = {"motions"}
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Character(_Strict):
+    name: str = Field(pattern=NAME, description="target name of the character")
+    drawing: Path = Field(description="the drawing: PNG or JPEG, a scan or photo")
+    mask: Path | None = Field(None, description="foreground mask, 0/255 PNG of the drawing's size")
+    joints: Path | None = Field(None, description="2D joints in AnimatedDrawings char_cfg.yaml format")
+    params: dict[str, dict[str, Any]] = Field(default_factory=dict, description="per-task overrides")
+
+
+class Motion(_Strict):
+    name: str = Field(pattern=NAME, description="target name of the motion")
+    bvh: Path = Field(description="the motion, a BVH file")
+    params: dict[str, dict[str, Any]] = Field(default_factory=dict, description="per-task overrides")
+
+
+class Camera(_Strict):
+    name: str = Field(pattern=NAME, description="target name of the camera")
+    azimuth: float = Field(0.0, description="rotation about the up axis from the front view, degrees")
+    elevation: float = Field(0.0, ge=-89.0, le=89.0, description="angle above the horizon, degrees")
+    orbit: bool = Field(False, description="turn a full circle of azimuth over the clip (turntable)")
+
+
+class Job(_Strict):
+    workflow: str = Field("workflows.drawing_spinup", description="module whose build(job) wires the tasks")
+    preset: str = Field("default", description="named parameter set from workflows/presets.py")
+    characters: list[Character] = Field(min_length=1)
+    motions: list[Motion] = Field(default_factory=list)
+    cameras: list[Camera] = Field(default_factory=lambda: [Camera(name="front")])
+    params: dict[str, dict[str, Any]] = Field(default_factory=dict, description="per-task overrides")
+    path: Path = Field(Path("job.toml"), exclude=True, description="the job file itself")
+
+    def params_for(self, task: str, *overrides: dict[str, dict[str, Any]]) -> Params:
+        """Return `task`'s params: defaults <- preset <- job [params] <- each of `overrides`."""
+        from workflows.presets import PRESETS
+
+        merged: dict[str, Any] = {}
+        for layer in (PRESETS[self.preset], self.params, *overrides):
+            merged.update(layer.get(task, {}))
+        return get_task(task).params(**merged)
+
+
+def _loc(loc: tuple[Any, ...]) -> str:
+    out = ""
+    for part in loc:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out
+
+
+def _fail(path: Path, err: ValidationError, prefix: str = "") -> JobError:
+    errs = err.errors()
+    e = next((x for x in errs if x["type"] == "extra_forbidden"), errs[0])  # a typo explains "missing"
+    key = prefix + _loc(e["loc"])
+    seen = e.get("input")
+    seen_s = "" if e["type"] == "missing" or isinstance(seen, dict) else f" (saw {seen!r})"
+    msg = "unknown key" if e["type"] == "extra_forbidden" else e["msg"].lower()
+    return JobError(f"{path}: key {key!r}: {msg}{seen_s}")
+
+
+def load_job(path: Path | str) -> Job:
+    """Parse and validate a job file; errors name the file, the key and what was expected."""
+    path = Path(path)
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise JobError(f"{path}: job file not found") from None
+    except UnicodeDecodeError:
+        raise JobError(f"{path}: not a text file; expected a TOML job file") from None
+    except tomllib.TOMLDecodeError as e:
+        raise JobError(f"{path}: malformed TOML: {e}") from None
+    try:
+        job = Job.model_validate({**raw, "path": path.absolute()})
+    except ValidationError as e:
+        raise _fail(path, e) from None
+    return _check(job, path)
+
+
+def _check(job: Job, path: Path) -> Job:
+    import importlib
+
+    from workflows.presets import PRESETS
+
+    try:
+        importlib.import_module(job.workflow)
+    except ImportError as e:
+        raise JobError(f"{path}: key 'workflow': cannot import {job.workflow!r} ({e})") from None
+
+    if job.preset not in PRESETS:
+        raise JobError(f"{path}: key 'preset': unknown preset {job.preset!r}; expected one of {', '.join(PRESETS)}")
+    base = path.absolute().parent
+    resolved: dict[str, Any] = {}
+    for group in ("characters", "motions", "cameras"):
+        items = getattr(job, group)
+        names = [i.name for i in items]
+        dup = next((n for n in names if names.count(n) > 1), None)
+        if dup:
+            raise JobError(f"{path}: key {group!r}: name {dup!r} appears twice; expected unique names")
+        fixed = []
+        for i, item in enumerate(items):
+            if group == "characters" and item.name in RESERVED:
+                raise JobError(f"{path}: key 'characters[{i}].name': {item.name!r} is reserved; choose another name")
+            updates = {}
+            for field in ("drawing", "mask", "joints", "bvh"):
+                p = getattr(item, field, None)
+                if p is None:
+                    continue
+                full = (base / p).resolve()
+                if not full.is_file():
+                    raise JobError(f"{path}: key '{group}[{i}].{field}': file not found: {full}")
+                updates[field] = full
+            fixed.append(item.model_copy(update=updates))
+        resolved[group] = fixed
+    job = job.model_copy(update=resolved)
+    _check_params(job, path)
+    return job
+
+
+def _check_params(job: Job, path: Path) -> None:
+    layers = [("params", job.params)]
+    layers += [(f"characters[{i}].params", c.params) for i, c in enumerate(job.characters)]
+    layers += [(f"motions[{i}].params", m.params) for i, m in enumerate(job.motions)]
+    for where, layer in layers:
+        for task, fields in layer.items():
+            try:
+                model = get_task(task).params
+            except Exception:
+                raise JobError(f"{path}: key '{where}.{task}': unknown task {task!r}") from None
+            if not isinstance(fields, dict):
+                raise JobError(f"{path}: key '{where}.{task}': expected a table of parameters")
+            try:
+                model(**{**_preset(job, task), **job.params.get(task, {}), **fields})
+            except ValidationError as e:
+                raise _fail(path, e, f"{where}.{task}.") from None
+
+
+def _preset(job: Job, task: str) -> dict[str, Any]:
+    from workflows.presets import PRESETS
+
+    return PRESETS[job.preset].get(task, {})

@@ -1,0 +1,136 @@
+"""What the CLI commands do: make, explain, status, export — over one job and one store."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+from spinup.errors import StoreError
+from spinup.graph import Graph, Node
+from spinup.job import Job, load_job
+from spinup.scheduler import Outcome, Planner, Scheduler
+from store import Store, hash_bytes
+
+
+@dataclass
+class Loaded:
+    """A validated job, its graph, and the nodes selected by the command line."""
+
+    job: Job
+    graph: Graph
+    nodes: list[Node]
+
+    @property
+    def job_id(self) -> str:
+        return hash_bytes(str(self.job.path).encode())[:16]
+
+
+def load(job_path: Path | str, targets: list[str] = (), until: str | None = None) -> Loaded:
+    """Parse the job, build the workflow's graph and select the targets' nodes."""
+    import importlib
+
+    job = load_job(job_path)
+    graph = importlib.import_module(job.workflow).build(job)
+    return Loaded(job, graph, graph.select(targets, until))
+
+
+def _record(store: Store, loaded: Loaded, done: dict[str, Outcome], pin: str | None) -> None:
+    """Update the job's run reference (the results gc keeps), and the pin if asked."""
+    old = store.actions.read_ref("runs", loaded.job_id) or {}
+    nodes = {k: v for k, v in old.get("nodes", {}).items() if k in loaded.graph.nodes}
+    nodes.update({nid: o.key for nid, o in done.items() if o.status in ("ran", "cached") and o.key})
+    doc = {"job": str(loaded.job.path), "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "nodes": nodes}
+    store.actions.write_ref("runs", loaded.job_id, doc)
+    if pin:
+        store.actions.write_ref("pins", pin, doc)
+
+
+def make(loaded: Loaded, store: Store, executor, on_event: Callable[[dict[str, Any]], None], *,
+         keep_going: bool = False, pin: str | None = None) -> dict[str, Outcome]:
+    """Build the selected nodes; return their outcomes."""
+    store.init()
+    with store.session_lock():
+        done = Scheduler(store, executor, on_event, keep_going=keep_going).run(loaded.nodes)
+        _record(store, loaded, done, pin)
+    return done
+
+
+def dry_run(loaded: Loaded, store: Store) -> dict[str, Outcome]:
+    """Return what make would do: cached nodes, and pending ones (submitting nothing)."""
+    return Planner(store).probe(loaded.nodes)
+
+
+def report(done: dict[str, Outcome]) -> dict[str, Any]:
+    """Return the --report document: one row per task, and the output files of finished ones."""
+    tasks = [{"task": o.node.task, "target": o.node.target, "key": o.key or "", "status": o.status,
+              "seconds": round(o.seconds, 4)} for o in done.values()]
+    outputs = {nid: {"key": o.key, "manifest": o.outputs["manifest"],
+                     "files": {rel: m["digest"] for rel, m in o.outputs["entries"].items()}}
+               for nid, o in done.items() if o.outputs}
+    return {"tasks": tasks, "outputs": outputs}
+
+
+def _diff(node: Node, now: Outcome, old: dict[str, Any] | None, done: dict[str, Outcome]) -> str:
+    """Say in one phrase why `node` would run."""
+    if now.key is None:
+        ups = [u for u in node.upstream() if done[u.id].status != "cached"]
+        return f"waits on {ups[0].task} ({ups[0].target}), which would run" if ups else "inputs pending"
+    if old is None:
+        return "new: never built with this job"
+    if old.get("key") == now.key:
+        return "its stored result is missing or corrupt: will rebuild"
+    reasons = []
+    for fname in sorted(set(now.params) | set(old.get("params", {}))):
+        a, b = old.get("params", {}).get(fname), now.params.get(fname)
+        if a != b:
+            reasons.append(f"param {fname} changed {a!r} -> {b!r}")
+    for name in sorted(set(now.inputs) | set(old.get("inputs", {}))):
+        a, b = old.get("inputs", {}).get(name), now.inputs.get(name)
+        if a != b:
+            reasons.append(f"input {name} changed {str(a)[:8]} -> {str(b)[:8]}")
+    from spinup.task import code_version, get_task, library_versions
+
+    tdef = get_task(node.task)
+    if old.get("code_version") != code_version(tdef):
+        reasons.append("code changed")
+    if old.get("libs") != library_versions(tdef):
+        reasons.append(f"library versions changed {old.get('libs')} -> {library_versions(tdef)}")
+    return "; ".join(reasons) or "key schema changed"
+
+
+def explain(loaded: Loaded, store: Store) -> list[tuple[Node, str, str]]:
+    """Return (node, state, reason) for each selected node: why it would or would not run."""
+    done = dry_run(loaded, store)
+    ref = store.actions.read_ref("runs", loaded.job_id) if store.exists() else None
+    prev = (ref or {}).get("nodes", {})
+    rows = []
+    for node in loaded.nodes:
+        o = done[node.id]
+        if o.status == "cached":
+            rows.append((node, "cached", f"up to date (key {o.key[:8]})"))
+            continue
+        old = store.actions.read(prev[node.id]) if node.id in prev else None
+        rows.append((node, "would run", _diff(node, o, old, done)))
+    return rows
+
+
+def export(loaded: Loaded, store: Store, dest: Path) -> tuple[list[Path], list[Node]]:
+    """Copy finished outputs to ``dest/<target>/<task>/``; return (files written, nodes not built)."""
+    if not store.exists():
+        raise StoreError(f"no store at {store.root}; run spinup make first")
+    done = Planner(store).probe(loaded.nodes)
+    written, missing = [], []
+    for node in loaded.nodes:
+        o = done[node.id]
+        if o.status != "cached":
+            missing.append(node)
+            continue
+        folder = dest / node.target / node.task
+        folder.mkdir(parents=True, exist_ok=True)
+        for rel in o.outputs["entries"]:
+            (folder / rel).unlink(missing_ok=True)
+        store.objects.materialize(o.outputs["entries"], folder, link=False)
+        written.extend(folder / rel for rel in o.outputs["entries"])
+    return written, missing

@@ -1,0 +1,210 @@
+"""Declare pipeline tasks: pure, typed functions with hashed parameters and declared artifacts.
+
+A task module in ``tasks/`` looks like::
+
+    class InpaintParams(Params):
+        radius: float = Field(3.0, description="Telea neighbourhood radius, pixels")
+
+    @task(params=InpaintParams, inputs=("prepared", "contour"), outputs=("inpainted.png",))
+    def inpaint(ctx: TaskContext, params: InpaintParams, prepared: Path, contour: Path) -> None:
+        ...  # read files under the input paths, write declared outputs under ctx.out
+
+Inputs arrive as read-only paths: a source file, or the directory an upstream task produced.
+The task writes only into ``ctx.out``. Heavy libraries are imported inside the function.
+"""
+
+from __future__ import annotations
+
+import inspect
+import re
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable, Iterator, TypeVar
+
+from pydantic import BaseModel, ConfigDict, Field  # noqa: F401  (Field re-exported for tasks)
+
+from spinup.errors import SpinupError
+
+T = TypeVar("T")
+
+REGISTRY: dict[str, "TaskDef"] = {}
+# Project packages whose source counts toward a task's code version when a task imports them.
+_HASHED_PACKAGES = ("tasks",)
+_IMPORT_RE = re.compile(r"^\s*(?:from\s+(\.+\w*|tasks(?:\.\w+)*)\s+import\s+([\w, ()]+)|import\s+(tasks\.\w+))", re.M)
+
+
+class Params(BaseModel):
+    """Base of every task's parameters: frozen, no unknown keys, each field documented with its unit."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+@dataclass(frozen=True)
+class TaskDef:
+    """A registered task: its function, parameter model and declared artifacts."""
+
+    name: str
+    fn: Callable[..., None]
+    params: type[Params]
+    inputs: tuple[str, ...]
+    optional: tuple[str, ...]
+    outputs: tuple[str, ...]
+    version: str | None
+    module: str
+    libraries: tuple[str, ...] = ()
+
+    @property
+    def all_inputs(self) -> tuple[str, ...]:
+        return self.inputs + self.optional
+
+
+def task(
+    *,
+    params: type[Params],
+    inputs: tuple[str, ...] = (),
+    optional: tuple[str, ...] = (),
+    outputs: tuple[str, ...] = (),
+    name: str | None = None,
+    version: str | None = None,
+    libraries: tuple[str, ...] = (),
+) -> Callable[[Callable[..., None]], Callable[..., None]]:
+    """Register a function as a task.
+
+    `version` pins the code version instead of hashing the source; `libraries` names the
+    distributions (e.g. "opencv-contrib-python-headless") whose installed versions join the key.
+    """
+
+    def wrap(fn: Callable[..., None]) -> Callable[..., None]:
+        tname = name or fn.__name__
+        sig = inspect.signature(fn)
+        missing = [a for a in (*inputs, *optional) if a not in sig.parameters]
+        if missing:
+            raise SpinupError(f"task {tname}: declared inputs {missing} are not parameters of {fn.__name__}")
+        REGISTRY[tname] = TaskDef(tname, fn, params, tuple(inputs), tuple(optional), tuple(outputs), version,
+                                 fn.__module__, tuple(libraries))
+        fn.task_name = tname  # type: ignore[attr-defined]
+        return fn
+
+    return wrap
+
+
+def get_task(name: str) -> TaskDef:
+    """Return the registered task called `name`, importing ``tasks.<name>`` if needed."""
+    if name not in REGISTRY:
+        try:
+            __import__(f"tasks.{name}")
+        except ModuleNotFoundError:
+            pass
+    if name not in REGISTRY:
+        raise SpinupError(f"unknown task {name!r}; known: {', '.join(sorted(REGISTRY)) or 'none'}")
+    return REGISTRY[name]
+
+
+def _module_file(modname: str) -> Path | None:
+    mod = sys.modules.get(modname)
+    if mod is None:
+        try:
+            __import__(modname)
+        except ImportError:
+            return None
+        mod = sys.modules[modname]
+    f = getattr(mod, "__file__", None)
+    return Path(f) if f else None
+
+
+def _resolve(base: str, rel: str, names: str) -> list[str]:
+    """Turn one import statement of module `base` into absolute module names it may load."""
+    if rel.startswith("."):
+        dots = len(rel) - len(rel.lstrip("."))
+        parent = base.rsplit(".", dots)[0]
+        tail = rel.lstrip(".")
+        root = f"{parent}.{tail}" if tail else parent
+    else:
+        root = rel
+    found = [root]
+    for n in re.split(r"[,\s()]+", names):
+        if n and n != "as":
+            found.append(f"{root}.{n}")
+    return found
+
+
+def source_closure(modname: str) -> dict[str, str]:
+    """Return {module: source} for `modname` and every ``tasks`` module it imports, transitively."""
+    seen: dict[str, str] = {}
+    todo = [modname]
+    while todo:
+        m = todo.pop()
+        if m in seen or (m != modname and not m.startswith(_HASHED_PACKAGES)):
+            continue
+        path = _module_file(m)
+        if path is None or not path.suffix == ".py":
+            continue
+        src = path.read_text(encoding="utf-8")
+        seen[m] = src
+        for rel, names, plain in _IMPORT_RE.findall(src):
+            todo.extend([plain] if plain else _resolve(m, rel, names))
+    return seen
+
+
+_VERSION_CACHE: dict[str, str] = {}
+_LIB_CACHE: dict[str, str] = {}
+
+
+def library_versions(tdef: TaskDef) -> dict[str, str]:
+    """Return {distribution: installed version} for the libraries the task declared."""
+    from importlib import metadata
+
+    out = {}
+    for lib in tdef.libraries:
+        if lib not in _LIB_CACHE:
+            try:
+                _LIB_CACHE[lib] = metadata.version(lib)
+            except metadata.PackageNotFoundError:
+                _LIB_CACHE[lib] = "absent"
+        out[lib] = _LIB_CACHE[lib]
+    return out
+
+
+def code_version(tdef: TaskDef) -> str:
+    """Return the task's code version: its pinned `version`, or a digest of its source closure."""
+    if tdef.version is not None:
+        return f"v:{tdef.version}"
+    if tdef.name not in _VERSION_CACHE:
+        import xxhash
+
+        h = xxhash.xxh3_128()
+        for mod, src in sorted(source_closure(tdef.module).items()):
+            h.update(f"{mod}\0{len(src)}\0".encode())
+            h.update(src.encode())
+        _VERSION_CACHE[tdef.name] = "src:" + h.hexdigest()
+    return _VERSION_CACHE[tdef.name]
+
+
+@dataclass
+class TaskContext:
+    """What a running task may touch: its output directory and the progress reporter."""
+
+    out: Path
+    task: str = ""
+    target: str = ""
+    emit: Callable[[dict[str, Any]], None] | None = None
+    _last: float = field(default=0.0, repr=False)
+
+    def report(self, done: float, total: float | None, label: str = "") -> None:
+        """Report progress `done` of `total` units (throttled to ~10 events/s)."""
+        now = time.monotonic()
+        if self.emit is None or (now - self._last < 0.1 and done != total):
+            return
+        self._last = now
+        self.emit({"event": "progress", "task": self.task, "target": self.target, "done": done, "total": total, "label": label})
+
+    def progress(self, items: Iterable[T], total: int | None = None, label: str = "") -> Iterator[T]:
+        """Yield `items`, reporting progress as each one is consumed."""
+        if total is None and hasattr(items, "__len__"):
+            total = len(items)  # type: ignore[arg-type]
+        for i, item in enumerate(items):
+            self.report(i, total, label)
+            yield item
+        self.report(total or 0, total, label)

@@ -1,0 +1,54 @@
+"""The content-addressed artifact store: objects, manifests, action cache, references.
+
+``Store(root)`` is the one entry point; ``store.objects`` holds bytes by digest, ``store.actions``
+maps task keys to output manifests, ``store.stats`` avoids re-hashing unchanged inputs.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from store.actions import ActionCache, flock
+from store.objects import ObjectStore, hash_bytes, hash_file
+from store.statcache import StatCache
+
+__all__ = ["Store", "default_root", "hash_bytes", "hash_file"]
+FORMAT = "spinup-store 1\n"
+
+
+def default_root() -> Path:
+    """Return the store directory: ``$SPINUP_STORE`` or ``.spinup/`` in the working directory."""
+    return Path(os.environ.get("SPINUP_STORE") or ".spinup").absolute()
+
+
+class Store:
+    """One artifact store directory."""
+
+    def __init__(self, root: Path | str | None = None):
+        self.root = Path(root).absolute() if root is not None else default_root()
+        self.objects = ObjectStore(self.root)
+        self.actions = ActionCache(self.root, self.objects)
+        self.stats = StatCache(self.root / "statcache.sqlite")
+
+    def init(self) -> "Store":
+        """Create the store's directories (idempotent)."""
+        from spinup.errors import StoreError
+
+        marker = self.root / "FORMAT"
+        try:
+            self.root.mkdir(parents=True, exist_ok=True)
+            if not marker.exists():
+                marker.write_text(FORMAT)
+        except OSError as e:
+            raise StoreError(f"cannot create the store at {self.root}: {e.strerror}") from None
+        if marker.read_text() != FORMAT:
+            raise StoreError(f"{self.root} is not a spinup store of this version (FORMAT file: {marker.read_text()!r})")
+        return self
+
+    def exists(self) -> bool:
+        return (self.root / "FORMAT").exists()
+
+    def session_lock(self, exclusive: bool = False):
+        """Shared lock held by every make; gc takes it exclusively so it never races a build."""
+        return flock(self.root / "locks" / "store.lock", shared=not exclusive)

@@ -1,0 +1,135 @@
+"""Store upkeep: verify (re-hash everything), gc (drop what no reference keeps), du (size by task)."""
+
+from __future__ import annotations
+
+import shutil
+import time
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from store import Store
+from store.objects import hash_file
+
+
+@dataclass
+class VerifyReport:
+    """What `verify` found: corrupt objects, broken entries (both quarantined or dropped)."""
+
+    objects_checked: int = 0
+    entries_checked: int = 0
+    corrupt_objects: list[str] = field(default_factory=list)
+    broken_entries: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return not self.corrupt_objects and not self.broken_entries
+
+
+def verify(store: Store) -> VerifyReport:
+    """Re-hash every object; quarantine mismatches and drop entries that reference them."""
+    rep = VerifyReport()
+    bad: set[str] = set()
+    for digest in list(store.objects.iter_digests()):
+        rep.objects_checked += 1
+        if hash_file(store.objects.path(digest))[0] != digest:
+            store.objects.quarantine(digest)
+            rep.corrupt_objects.append(digest)
+            bad.add(digest)
+    for key in list(store.actions.iter_keys()):
+        rep.entries_checked += 1
+        entry = store.actions.read(key)
+        if entry is None or entry.get("key") != key:
+            rep.broken_entries.append(f"{key} (unreadable entry)")
+            store.actions.drop(key)
+            continue
+        out = entry["outputs"]
+        digests = [out["manifest"], *(m["digest"] for m in out["entries"].values())]
+        missing = [d for d in digests if not store.objects.path(d).exists()]
+        if missing:
+            reason = "corrupt" if set(missing) & bad else "missing"
+            rep.broken_entries.append(f"{key} ({entry.get('task')} {entry.get('target')}: {reason} object {missing[0]})")
+            store.actions.drop(key)
+    return rep
+
+
+@dataclass
+class GcReport:
+    """What `gc` removed (or would remove, on a dry run)."""
+
+    entries: list[str] = field(default_factory=list)
+    objects: list[str] = field(default_factory=list)
+    logs: list[str] = field(default_factory=list)
+    bytes: int = 0
+
+
+def _live_keys(store: Store) -> set[str]:
+    keys: set[str] = set()
+    for _kind, _name, doc in store.actions.iter_refs():
+        keys.update(doc.get("nodes", {}).values())
+    return keys
+
+
+def gc(store: Store, *, dry_run: bool = False, tmp_age_s: float = 3600.0) -> GcReport:
+    """Remove entries no run or pin references, then objects and logs nothing live references."""
+    rep = GcReport()
+    live = _live_keys(store)
+    keep: set[str] = set()
+    for key in list(store.actions.iter_keys()):
+        entry = store.actions.read(key)
+        if key in live and entry is not None:
+            out = entry["outputs"]
+            keep.add(out["manifest"])
+            keep.update(m["digest"] for m in out["entries"].values())
+            keep.update(d for d in entry.get("inputs", {}).values() if d)
+            continue
+        rep.entries.append(key)
+        if not dry_run:
+            store.actions.drop(key)
+    for digest in list(store.objects.iter_digests()):
+        if digest not in keep:
+            rep.objects.append(digest)
+            rep.bytes += store.objects.path(digest).stat().st_size
+            if not dry_run:
+                store.objects.remove(digest)
+    if store.actions.logs.exists():
+        for log in sorted(store.actions.logs.glob("*.log")):
+            if log.stem not in live:
+                rep.logs.append(log.name)
+                rep.bytes += log.stat().st_size
+                if not dry_run:
+                    log.unlink()
+    if not dry_run and store.objects.tmp.exists():
+        cutoff = time.time() - tmp_age_s
+        for p in store.objects.tmp.iterdir():
+            if p.stat().st_mtime < cutoff:
+                shutil.rmtree(p) if p.is_dir() else p.unlink()
+    return rep
+
+
+def du(store: Store) -> list[tuple[str, int, int, int]]:
+    """Return rows (task, entries, bytes, unique bytes) of object sizes per task, largest first."""
+    sizes: dict[str, int] = {}
+    owners: dict[str, set[str]] = defaultdict(set)
+    count: dict[str, int] = defaultdict(int)
+    total: dict[str, int] = defaultdict(int)
+    for key in store.actions.iter_keys():
+        entry = store.actions.read(key)
+        if entry is None:
+            continue
+        task = entry.get("task", "?")
+        count[task] += 1
+        for m in entry["outputs"]["entries"].values():
+            sizes[m["digest"]] = m["size"]
+            owners[m["digest"]].add(task)
+            total[task] += m["size"]
+    unique: dict[str, int] = defaultdict(int)
+    for digest, tasks in owners.items():
+        if len(tasks) == 1:
+            unique[next(iter(tasks))] += sizes[digest]
+    rows = [(t, count[t], total[t], unique[t]) for t in count]
+    referenced = set(sizes)
+    orphan = sum(store.objects.path(d).stat().st_size for d in store.objects.iter_digests() if d not in referenced)
+    if orphan:
+        rows.append(("(unreferenced: inputs, manifests, leftovers)", 0, orphan, orphan))
+    return sorted(rows, key=lambda r: -r[2])

@@ -1,0 +1,66 @@
+"""Remember (inode, mtime_ns, size) -> digest so unchanged large inputs are not re-hashed.
+
+Content digests stay the truth: a file whose stat differs is hashed again, and a file modified
+less than ``RACY_NS`` before it was recorded is never trusted (the "racy git" problem: a write in
+the same clock tick as the recording would leave its stat unchanged).
+"""
+
+from __future__ import annotations
+
+import os
+import sqlite3
+import time
+from pathlib import Path
+
+from store.objects import hash_file
+
+RACY_NS = 2_000_000_000
+
+
+class StatCache:
+    """A small SQLite table of file stats and their digests, safe for concurrent processes."""
+
+    def __init__(self, db_path: Path):
+        self.db_path = db_path
+        self._conn: sqlite3.Connection | None = None
+        self._rows: dict[str, tuple[int, int, int, str]] | None = None
+        self._pending: list[tuple[str, int, int, int, str]] = []
+
+    def _db(self) -> sqlite3.Connection:
+        if self._conn is None:
+            self.db_path.parent.mkdir(parents=True, exist_ok=True)
+            self._conn = sqlite3.connect(self.db_path, timeout=30, isolation_level=None)
+            self._conn.execute("PRAGMA journal_mode=WAL")
+            self._conn.execute(
+                "CREATE TABLE IF NOT EXISTS stats (path TEXT PRIMARY KEY, ino INTEGER, mtime_ns INTEGER,"
+                " size INTEGER, digest TEXT)"
+            )
+        return self._conn
+
+    def _load(self) -> dict[str, tuple[int, int, int, str]]:
+        if self._rows is None and not self.db_path.parent.exists():
+            self._rows = {}  # no store yet (dry run, explain): hash, but create nothing
+        if self._rows is None:
+            rows = self._db().execute("SELECT path, ino, mtime_ns, size, digest FROM stats").fetchall()
+            self._rows = {r[0]: (r[1], r[2], r[3], r[4]) for r in rows}
+        return self._rows
+
+    def digest(self, path: Path) -> tuple[str, int]:
+        """Return (digest, size) of `path`, re-hashing only when its stat changed."""
+        key = os.fspath(path)
+        st = os.stat(key)
+        sig = (st.st_ino, st.st_mtime_ns, st.st_size)
+        hit = self._load().get(key)
+        if hit is not None and hit[:3] == sig:
+            return hit[3], st.st_size
+        digest, size = hash_file(path)
+        if time.time_ns() - st.st_mtime_ns > RACY_NS and size == st.st_size:
+            self._rows[key] = (*sig, digest)  # type: ignore[index]
+            self._pending.append((key, *sig, digest))
+        return digest, size
+
+    def flush(self) -> None:
+        """Write newly learned digests to disk."""
+        if self._pending and self.db_path.parent.exists():
+            self._db().executemany("INSERT OR REPLACE INTO stats VALUES (?, ?, ?, ?, ?)", self._pending)
+            self._pending.clear()

@@ -1,0 +1,72 @@
+"""Shared test helpers: run the real CLI in a subprocess against a temporary store."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = ROOT / "examples"
+FIXTURES = Path(__file__).resolve().parent / "fixtures"
+sys.path.insert(0, str(FIXTURES))
+
+
+def spinup(*args: str, cwd: Path, check: bool | None = True, env: dict | None = None) -> subprocess.CompletedProcess:
+    """Run `python -m spinup.cli ARGS` in `cwd`; `check` True asserts exit 0, False asserts non-zero."""
+    full_env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(FIXTURES), str(ROOT)]), **(env or {})}
+    full_env.pop("SPINUP_STORE", None)
+    p = subprocess.run([sys.executable, "-m", "spinup.cli", *args], cwd=cwd, env=full_env,
+                       capture_output=True, text=True, timeout=600)
+    if check is True:
+        assert p.returncode == 0, f"spinup {' '.join(args)} failed ({p.returncode}):\n{p.stdout}\n{p.stderr}"
+    elif check is False:
+        assert p.returncode != 0, f"spinup {' '.join(args)} unexpectedly succeeded:\n{p.stdout}"
+    return p
+
+
+def statuses(report: Path) -> dict[tuple[str, str], str]:
+    """Return {(task, target): status} from a --report file."""
+    doc = json.loads(report.read_text())
+    return {(t["task"], t["target"]): t["status"] for t in doc["tasks"]}
+
+
+class TextJob:
+    """A job over the engine-test workflow (tests/fixtures/enginewf.py): text files, instant tasks."""
+
+    def __init__(self, root: Path, chars=("a", "b"), motions=("walk", "run")):
+        self.root = root
+        self.chars, self.motions = list(chars), list(motions)
+        for c in self.chars:
+            (root / f"{c}.txt").write_text(f"  drawing {c}  \n")
+        for m in self.motions:
+            (root / f"{m}.bvh").write_text(f"motion {m}\n")
+        self.params: dict[str, str] = {}
+        self.write()
+
+    @property
+    def path(self) -> Path:
+        return self.root / "job.toml"
+
+    def write(self, extra: str = "") -> None:
+        lines = ['workflow = "enginewf"']
+        lines += [f'[[characters]]\nname = "{c}"\ndrawing = "{c}.txt"' for c in self.chars]
+        lines += [f'[[motions]]\nname = "{m}"\nbvh = "{m}.bvh"' for m in self.motions]
+        lines += [f"[params.{t}]\n{body}" for t, body in self.params.items()]
+        self.path.write_text("\n".join(lines) + "\n" + textwrap.dedent(extra))
+
+    def make(self, *args: str, check: bool | None = True, name: str = "r.json") -> dict[tuple[str, str], str]:
+        report = self.root / name
+        report.unlink(missing_ok=True)
+        spinup("make", "job.toml", "--report", str(report), *args, cwd=self.root, check=check)
+        return statuses(report) if report.exists() else {}
+
+
+@pytest.fixture
+def textjob(tmp_path: Path) -> TextJob:
+    return TextJob(tmp_path)
