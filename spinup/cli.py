@@ -194,6 +194,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("error: interrupted", file=sys.stderr)
         return 130
+    except Exception as e:  # noqa: BLE001 - a bug in spinup itself: one line unless --verbose
+        if args.verbose:
+            raise
+        print(f"error: internal error {type(e).__name__}: {e} (rerun with --verbose for the traceback)",
+              file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

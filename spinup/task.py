@@ -103,15 +103,18 @@ def get_task(name: str) -> TaskDef:
 
 
 def _module_file(modname: str) -> Path | None:
+    """Return the source file of module `modname` without importing it (None if it is no module)."""
     mod = sys.modules.get(modname)
-    if mod is None:
-        try:
-            __import__(modname)
-        except ImportError:
-            return None
-        mod = sys.modules[modname]
-    f = getattr(mod, "__file__", None)
-    return Path(f) if f else None
+    if mod is not None:
+        f = getattr(mod, "__file__", None)
+        return Path(f) if f else None
+    top, *rest = modname.split(".")
+    pkg = sys.modules.get(top) or __import__(top)
+    base = Path(pkg.__file__).parent.joinpath(*rest)
+    for cand in (base.with_suffix(".py"), base / "__init__.py"):
+        if cand.is_file():
+            return cand
+    return None
 
 
 def _resolve(base: str, rel: str, names: str) -> list[str]:

@@ -56,7 +56,9 @@ def _stage_inputs(store: Store, spec: dict[str, Any], in_dir: Path) -> dict[str,
         if inp is None:
             paths[name] = None
         elif inp["kind"] == "file":
-            digest, _ = store.objects.put_file(Path(inp["path"]))
+            digest = inp["digest"]
+            if not store.objects.is_intact(digest, os.stat(inp["path"]).st_size):  # ingest it once
+                digest, _ = store.objects.put_file(Path(inp["path"]))
             if digest != inp["digest"]:
                 raise InputError(f"{inp['role']}: {inp['path']} changed while the build was running; run make again")
             dest = in_dir / f"{name}{Path(inp['path']).suffix.lower()}"
@@ -69,6 +71,18 @@ def _stage_inputs(store: Store, spec: dict[str, Any], in_dir: Path) -> dict[str,
             store.objects.materialize(inp["entries"], dest)
             paths[name] = dest
     return paths
+
+
+def _user_paths(msg: str, inputs: dict[str, Any], paths: dict[str, Path | None]) -> str:
+    """Name the user's own files in a task's error, not the store paths the task was given."""
+    for name, inp in inputs.items():
+        if inp is None or inp["kind"] != "file":
+            continue
+        msg = msg.replace(str(paths[name]), inp["path"])
+        if msg.startswith(f"{name}:"):
+            rest = msg[len(name):]
+            msg = inp["role"] + ("" if inp["path"] in rest else f" ({inp['path']})") + rest
+    return msg
 
 
 def _versions() -> dict[str, str]:
@@ -114,7 +128,10 @@ def _run(store: Store, spec: dict[str, Any], work: Path, out: Path, emit) -> Non
     params = tdef.params.model_validate(spec["params"])
     paths = _stage_inputs(store, spec, work / "in")
     ctx = TaskContext(out=out, task=spec["task"], target=spec["target"], emit=emit)
-    tdef.fn(ctx, params, **paths)
+    try:
+        tdef.fn(ctx, params, **paths)
+    except InputError as e:
+        raise InputError(_user_paths(str(e), spec["inputs"], paths)) from e
     missing = [o for o in tdef.outputs if not (out / o).is_file()]
     if missing:
         raise TaskError(f"task {spec['task']} did not write its declared output {missing[0]}")
