@@ -33,11 +33,15 @@ class Console:
         self.quiet_cached = quiet_cached
         self._progress = None
         self._bars: dict[tuple[str, str], Any] = {}
+        self._finished: set[tuple[str, str]] = set()
 
     def __call__(self, ev: dict[str, Any]) -> None:
         if ev["event"] == "progress":
-            self._bar(ev)
+            if (ev["task"], ev["target"]) not in self._finished:  # late events of a finished task
+                self._bar(ev)
             return
+        if ev["event"] != "start":
+            self._finished.add((ev["task"], ev["target"]))
         if ev["event"] in ("ran", "failed", "cached") and (ev["task"], ev["target"]) in self._bars:
             self._progress.remove_task(self._bars.pop((ev["task"], ev["target"])))  # type: ignore[union-attr]
         if ev["event"] == "cached" and self.quiet_cached:

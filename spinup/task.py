@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator, TypeVar
 
-from pydantic import BaseModel, ConfigDict, Field  # noqa: F401  (Field re-exported for tasks)
+from pydantic import BaseModel, ConfigDict, Field  # noqa: F401  (re-exported: tasks import Field from here)
 
 from spinup.errors import SpinupError
 

@@ -6,7 +6,6 @@ import shutil
 import time
 from collections import defaultdict
 from dataclasses import dataclass, field
-from pathlib import Path
 
 from store import Store
 from store.objects import hash_file

@@ -15,7 +15,7 @@ motion.npz (all float64 unless noted; J joints, F kept frames, E End Sites; leng
     frame_time        ()            seconds per frame
     frame_range       (2,) int64    [start, end) of the source frames kept
 
-World poses: ``tasks.bvh.forward_kinematics(parents, rotations, translations)``.
+World poses: ``tasks.kinematics.forward_kinematics(parents, rotations, translations)``.
 """
 
 from __future__ import annotations

@@ -14,17 +14,16 @@ pytest.importorskip("distributed")
 
 
 def test_dask_local_cluster_matches_local_executor(tmp_path: Path):
-    job = TextJob(tmp_path)
+    TextJob(tmp_path)
     spinup("make", "job.toml", "--store", "local", "--report", "local.json", cwd=tmp_path)
-    p = spinup("make", "job.toml", "--store", "dask", "--executor", "dask", "-j", "2",
+    spinup("make", "job.toml", "--store", "dask", "--executor", "dask", "-j", "2",
                "--report", "dask.json", cwd=tmp_path)
     local = json.loads((tmp_path / "local.json").read_text())["outputs"]
     dask = json.loads((tmp_path / "dask.json").read_text())["outputs"]
     assert local == dask and len(dask) == 10
     assert set(statuses(tmp_path / "dask.json").values()) == {"ran"}
-    pids = {line.split("pid=")[1] for log in (tmp_path / "dask" / "logs").glob("*.log")
-            for line in log.read_text().splitlines() if "pid=" in line}
-    assert len(pids) >= 1
+    logs = list((tmp_path / "dask" / "logs").glob("*.log"))
+    assert len(logs) == 10 and all("pid=" in log.read_text() for log in logs)  # each task logged by a worker
     again = spinup("make", "job.toml", "--store", "dask", "--executor", "dask", "--report", "again.json",
                    cwd=tmp_path)
     assert set(statuses(tmp_path / "again.json").values()) == {"cached"}

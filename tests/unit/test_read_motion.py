@@ -14,7 +14,8 @@ import pytest
 
 from spinup.errors import InputError
 from spinup.task import TaskContext
-from tasks.bvh import forward_kinematics, guess_up_axis, parse_bvh, quat_to_matrix, rest_pose
+from tasks.bvh import guess_up_axis, parse_bvh
+from tasks.kinematics import forward_kinematics, quat_to_matrix, rest_pose
 from tasks.read_motion import ReadMotionParams, load_motion, read_motion
 
 ROOT = Path(__file__).resolve().parents[2]
