@@ -344,26 +344,22 @@ def _motion_header(lines: list[str], start: int, cut_mid_token: bool) -> tuple[i
                 return i, s
         raise _fail(f"file ends in the MOTION header, expected '{what}'")
 
-    ln, s = header_line("Frames: <count>")
-    m = _FRAMES_RE.match(s)
-    if not m:
-        raise bad(ln, f"expected 'Frames: <count>' after MOTION, found '{_show(s.strip())}'")
-    try:
-        n_frames = int(m.group(1))
-    except ValueError:
-        raise bad(ln, f"frame count '{_show(m.group(1))}' is not an integer") from None
+    def header_value(what: str, noun: str, regex, cast, kind: str, after: str):
+        ln, s = header_line(what)
+        m = regex.match(s)
+        if not m:
+            raise bad(ln, f"expected '{what}' after {after}, found '{_show(s.strip())}'")
+        try:
+            return ln, cast(m.group(1)), m.group(1)
+        except ValueError:
+            raise bad(ln, f"{noun} '{_show(m.group(1))}' is not {kind}") from None
+
+    ln, n_frames, _ = header_value("Frames: <count>", "frame count", _FRAMES_RE, int, "an integer", "MOTION")
     if n_frames < 0:
         raise bad(ln, f"negative frame count {n_frames}")
-    ln, s = header_line("Frame Time: <seconds>")
-    m = _FRAME_TIME_RE.match(s)
-    if not m:
-        raise bad(ln, f"expected 'Frame Time: <seconds>' after 'Frames:', found '{_show(s.strip())}'")
-    try:
-        frame_time = float(m.group(1))
-    except ValueError:
-        raise bad(ln, f"frame time '{_show(m.group(1))}' is not a number") from None
+    ln, frame_time, raw = header_value("Frame Time: <seconds>", "frame time", _FRAME_TIME_RE, float, "a number", "'Frames:'")
     if not (0 < frame_time < float("inf")):
-        raise bad(ln, f"frame time {_show(m.group(1))} s, expected a positive number of seconds")
+        raise bad(ln, f"frame time {_show(raw)} s, expected a positive number of seconds")
     return n_frames, frame_time, i
 
 
