@@ -58,6 +58,14 @@ def _parser() -> argparse.ArgumentParser:
     x.add_argument("dest", type=Path, metavar="DIR")
     x.add_argument("targets", nargs="*", metavar="TARGET")
 
+    ev = sub.add_parser("eval", help="measure a stage (contour: learned vs classical contour removal)")
+    ev.add_argument("what", choices=["contour"])
+    ev.add_argument("--seeds", default="100000:100064", help="synthetic held-out seeds A:B (default 100000:100064)")
+    ev.add_argument("--job", type=Path, default=None, help="real drawings to score (default: the bundled demo job)")
+    ev.add_argument("--weights", type=Path, default=None, help="FFC weights (default: the shipped ones)")
+    ev.add_argument("--json", type=Path, default=None, metavar="FILE", help="also write the results as JSON")
+    ev.add_argument("-j", "--jobs", type=int, default=2)
+
     st = sub.add_parser("store", help="maintain the artifact store")
     ss = st.add_subparsers(dest="store_cmd", required=True, metavar="ACTION")
     ss.add_parser("verify", parents=[common], help="re-hash everything; quarantine what is corrupt")
@@ -167,7 +175,25 @@ def cmd_store(args) -> int:
     return 0
 
 
-COMMANDS = {"make": cmd_make, "explain": cmd_explain, "status": cmd_status, "export": cmd_export, "store": cmd_store}
+def cmd_eval(args) -> int:
+    from spinup import evaluate
+    from spinup.console import Console
+    from spinup.executors import LocalExecutor
+
+    console, executor = Console(quiet_cached=True), LocalExecutor(args.jobs)
+    try:
+        doc = evaluate.contour(_store(args), executor, console, seeds=args.seeds, job=args.job, weights=args.weights)
+    finally:
+        console.close()
+        executor.close()
+    print(evaluate.contour_table(doc))
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(doc, indent=1, sort_keys=True))
+    return 0
+
+
+COMMANDS = {"make": cmd_make, "eval": cmd_eval, "explain": cmd_explain, "status": cmd_status, "export": cmd_export, "store": cmd_store}
 
 
 def main(argv: list[str] | None = None) -> int:

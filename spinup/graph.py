@@ -25,14 +25,17 @@ class Node:
     task: str
     target: str
     params: Params
-    inputs: dict[str, Union[Source, "Node", None]]
+    inputs: dict[str, Union[Source, "Node", list["Node"], None]]  # a list arrives as <name>/0, <name>/1, ...
 
     @property
     def id(self) -> str:
         return f"{self.target}:{self.task}"
 
     def upstream(self) -> list["Node"]:
-        return [v for v in self.inputs.values() if isinstance(v, Node)]
+        out: list[Node] = []
+        for v in self.inputs.values():
+            out.extend(v if isinstance(v, list) else [v] if isinstance(v, Node) else [])
+        return out
 
 
 @dataclass
@@ -42,7 +45,7 @@ class Graph:
     nodes: dict[str, Node] = field(default_factory=dict)
     targets: dict[str, list[Node]] = field(default_factory=dict)
 
-    def add(self, task: str, target: str, params: Params, **inputs: Source | Node | None) -> Node:
+    def add(self, task: str, target: str, params: Params, **inputs: Source | Node | list[Node] | None) -> Node:
         """Add a node (once per target and task) and return it."""
         node = Node(task, target, params, inputs)
         if node.id in self.nodes:

@@ -15,6 +15,8 @@
     name = "front"
     [params.prepare]                  # every character
     resolution = 512
+    [options]                         # the workflow's own settings (documented in its module)
+    contour = "ffc"
 """
 
 from __future__ import annotations
@@ -60,11 +62,23 @@ class Camera(_Strict):
 class Job(_Strict):
     workflow: str = Field("workflows.drawing_spinup", description="module whose build(job) wires the tasks")
     preset: str = Field("default", description="named parameter set from workflows/presets.py")
-    characters: list[Character] = Field(min_length=1)
+    characters: list[Character] = Field(default_factory=list)
     motions: list[Motion] = Field(default_factory=list)
     cameras: list[Camera] = Field(default_factory=lambda: [Camera(name="front")])
     params: dict[str, dict[str, Any]] = Field(default_factory=dict, description="per-task overrides")
+    options: dict[str, Any] = Field(default_factory=dict, description="settings of the chosen workflow (see its docstring)")
     path: Path = Field(Path("job.toml"), exclude=True, description="the job file itself")
+
+    def options_as(self, model: type[BaseModel]) -> Any:
+        """Validate the [options] table against a workflow's model; errors name file and key."""
+        try:
+            return model.model_validate(self.options)
+        except ValidationError as e:
+            raise _fail(self.path, e, "options.") from None
+
+    def resolve(self, p: str | Path) -> Path:
+        """Return `p` relative to the job file's folder, as an absolute path."""
+        return (self.path.parent / p).resolve()
 
     def params_for(self, task: str, *overrides: dict[str, dict[str, Any]]) -> Params:
         """Return `task`'s params: defaults <- preset <- job [params] <- each of `overrides`."""

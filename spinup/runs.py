@@ -24,14 +24,17 @@ class Loaded:
 
     @property
     def job_id(self) -> str:
-        return hash_bytes(str(self.job.path).encode())[:16]
+        return hash_bytes(f"{self.job.path}|{self.job.workflow}".encode())[:16]
 
 
-def load(job_path: Path | str, targets: list[str] = (), until: str | None = None) -> Loaded:
-    """Parse the job, build the workflow's graph and select the targets' nodes."""
+def load(job_path: Path | str, targets: list[str] = (), until: str | None = None,
+         **overrides: Any) -> Loaded:
+    """Parse the job (with top-level keys replaced by `overrides`), build its graph, select targets."""
     import importlib
 
     job = load_job(job_path)
+    if overrides:
+        job = job.model_copy(update=overrides)
     graph = importlib.import_module(job.workflow).build(job)
     return Loaded(job, graph, graph.select(targets, until))
 

@@ -43,11 +43,16 @@ class Planner:
     def __init__(self, store: Store):
         self.store = store
 
-    def key_of(self, node: Node, done: dict[str, Outcome]) -> tuple[str | None, dict[str, str | None], dict[str, Any]]:
+    def key_of(self, node: Node, done: dict[str, Outcome]) -> tuple[str | None, dict[str, Any], dict[str, Any]]:
         """Return (key, input digests, params) of `node`; key is None while an upstream is unbuilt."""
-        digests: dict[str, str | None] = {}
+        digests: dict[str, Any] = {}
         for name, inp in node.inputs.items():
-            if inp is None:
+            if isinstance(inp, list):
+                ups = [done.get(u.id) for u in inp]
+                if any(u is None or u.outputs is None for u in ups):
+                    return None, digests, {}
+                digests[name] = [u.outputs["manifest"] for u in ups]  # type: ignore[union-attr]
+            elif inp is None:
                 digests[name] = None
             elif isinstance(inp, Source):
                 digests[name] = self.store.stats.digest(inp.path)[0]
@@ -60,7 +65,7 @@ class Planner:
         params = node.params.model_dump(mode="json")
         return task_key(node.task, code_version(tdef), params, digests, library_versions(tdef)), digests, params
 
-    def spec(self, node: Node, key: str, digests: dict[str, str | None], params: dict[str, Any],
+    def spec(self, node: Node, key: str, digests: dict[str, Any], params: dict[str, Any],
              done: dict[str, Outcome]) -> dict[str, Any]:
         """Return the self-contained description a worker needs to run `node`."""
         tdef = get_task(node.task)
@@ -70,6 +75,8 @@ class Planner:
                 inputs[name] = None
             elif isinstance(inp, Source):
                 inputs[name] = {"kind": "file", "path": str(inp.path), "digest": digests[name], "role": inp.role}
+            elif isinstance(inp, list):
+                inputs[name] = {"kind": "trees", "entries": [done[u.id].outputs["entries"] for u in inp]}  # type: ignore[index]
             else:
                 inputs[name] = {"kind": "tree", "entries": done[inp.id].outputs["entries"]}  # type: ignore[index]
         return {"store": str(self.store.root), "key": key, "task": node.task, "module": tdef.module,

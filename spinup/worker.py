@@ -68,7 +68,9 @@ def _stage_inputs(store: Store, spec: dict[str, Any], in_dir: Path) -> dict[str,
         else:
             dest = in_dir / name
             dest.mkdir(parents=True)
-            store.objects.materialize(inp["entries"], dest)
+            trees = inp["entries"] if inp["kind"] == "trees" else [inp["entries"]]
+            for i, entries in enumerate(trees):
+                store.objects.materialize(entries, dest / str(i) if inp["kind"] == "trees" else dest)
             paths[name] = dest
     return paths
 

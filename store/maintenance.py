@@ -80,7 +80,8 @@ def gc(store: Store, *, dry_run: bool = False, tmp_age_s: float = 3600.0) -> GcR
             out = entry["outputs"]
             keep.add(out["manifest"])
             keep.update(m["digest"] for m in out["entries"].values())
-            keep.update(d for d in entry.get("inputs", {}).values() if d)
+            for d in entry.get("inputs", {}).values():
+                keep.update(d if isinstance(d, list) else [d] if d else [])
             continue
         rep.entries.append(key)
         if not dry_run:

@@ -16,6 +16,7 @@ def write_job(root: Path, drawing="d.png", mask="m.png", joints="j.yaml", extra=
     lines = [extra + 'preset = "tiny"', "[[characters]]", 'name = "c"', f'drawing = "{drawing}"']
     lines += [f'mask = "{mask}"'] if mask else []
     lines += [f'joints = "{joints}"'] if joints else []
+    lines += ["[options]", 'contour = "baseline"']  # these cases are about prepare, not the model
     (root / "job.toml").write_text("\n".join(lines) + "\n")
 
 

@@ -1,0 +1,70 @@
+"""Train the contour-line detector (paper §3.1) on synthetic bipeds: data -> train -> evaluate.
+
+Targets: `data` (training characters, generated in cached chunks), `heldout` (characters whose
+seeds training never sees), `train` (the FFC-ResNet weights), `eval` (held-out metrics of the
+learned model and of the classical baseline). Ship the result with `make weights`.
+
+[options]
+train_seeds = "0:1200"          # seeds A:B (B excluded) used for training
+heldout_seeds = "100000:100064" # seeds for evaluation only
+chunk = 50                      # characters per cached generator task
+"""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from spinup.graph import Graph, Node
+from spinup.job import Job
+
+
+def parse_seeds(text: str) -> range:
+    """Turn "A:B" into range(A, B)."""
+    a, _, b = text.partition(":")
+    if not (a.isdigit() and b.isdigit()) or int(b) <= int(a):
+        raise ValueError(f"expected seeds as 'A:B' with 0 <= A < B, saw {text!r}")
+    return range(int(a), int(b))
+
+
+class Options(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    train_seeds: str = Field("0:1200", description="training seeds A:B")
+    heldout_seeds: str = Field("100000:100064", description="held-out seeds A:B, disjoint from training")
+    chunk: int = Field(50, ge=1, le=1000, description="characters per generator task, count")
+
+    @field_validator("train_seeds", "heldout_seeds")
+    @classmethod
+    def _seeds(cls, v: str) -> str:
+        parse_seeds(v)
+        return v
+
+
+def synth_chunks(g: Graph, job: Job, seeds: range, chunk: int, label: str) -> list[Node]:
+    """Add generator tasks covering `seeds` in chunks; return them."""
+    nodes = []
+    for start in range(seeds.start, seeds.stop, chunk):
+        count = min(chunk, seeds.stop - start)
+        params = job.params_for("synth_bipeds", {"synth_bipeds": {"start": start, "count": count}})
+        nodes.append(g.add("synth_bipeds", f"{label}/{start:06d}", params))
+    return nodes
+
+
+def build(job: Job) -> Graph:
+    """Return the training graph with targets data, heldout, train and eval."""
+    opts = job.options_as(Options)
+    train, held = parse_seeds(opts.train_seeds), parse_seeds(opts.heldout_seeds)
+    if set(train) & set(held):
+        from spinup.errors import JobError
+
+        raise JobError(f"{job.path}: key 'options.heldout_seeds': overlaps train_seeds; expected disjoint ranges")
+    g = Graph()
+    data = synth_chunks(g, job, train, opts.chunk, "data")
+    heldout = synth_chunks(g, job, held, opts.chunk, "heldout")
+    model = g.add("train_contour", "train", job.params_for("train_contour"), data=data)
+    ev = g.add("eval_contour", "eval", job.params_for("eval_contour"), data=heldout, weights=model)
+    g.target("data", data)
+    g.target("heldout", heldout)
+    g.target("train", [model])
+    g.target("eval", [ev])
+    return g
