@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 SPINUP := $(VENV)/bin/spinup
 JOBS   ?= 2
 
-.PHONY: install demo test test-all bench clean-store
+.PHONY: install demo test test-all bench weights eval-contour clean-store
 
 install: $(STAMP)
 
@@ -33,6 +33,16 @@ test-all: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m tests.bench.run
+
+# Reproduce the shipped contour-detector weights (synthetic data -> train -> evaluate, all cached).
+weights: $(STAMP)
+	$(SPINUP) make workflows/contour_training.toml -j $(JOBS)
+	$(SPINUP) export workflows/contour_training.toml out/contour_training train eval
+	cp out/contour_training/train/train_contour/weights.pt tasks/weights/contour_ffc.pt
+	cat out/contour_training/eval/eval_contour/metrics.json
+
+eval-contour: $(STAMP)
+	$(SPINUP) eval contour --seeds 100000:100064 --json out/eval/contour.json
 
 clean-store:
 	rm -rf .spinup out

@@ -49,7 +49,7 @@ def contour_table(doc: dict[str, Any]) -> str:
         lines.append(f"{'method':<12}{'precision':>11}{'recall':>9}{'F1':>9}{'IoU':>9}{'s/image':>10}")
         for m, r in syn["methods"].items():
             lines.append(f"{m:<12}{r['precision']:>11.3f}{r['recall']:>9.3f}{r['f1']:>9.3f}{r['iou']:>9.3f}"
-                         f"{r['seconds_per_image']:>10.3f}")
+                         f"{r.get('seconds_per_image', float('nan')):>10.3f}")
     if doc.get("real"):
         lines.append("")
         lines.append("real drawings: stroke-coloured ink left in the silhouette band (lower is better)")
