@@ -5,9 +5,9 @@ seeds training never sees), `train` (the FFC-ResNet weights), `eval` (held-out m
 learned model and of the classical baseline). Ship the result with `make weights`.
 
 [options]
-train_seeds = "0:1200"          # seeds A:B (B excluded) used for training
+train_seeds = "0:400"           # seeds A:B (B excluded) used for training
 heldout_seeds = "100000:100064" # seeds for evaluation only
-chunk = 50                      # characters per cached generator task
+chunk = 200                     # characters per cached generator task
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ def parse_seeds(text: str) -> range:
 class Options(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    train_seeds: str = Field("0:1200", description="training seeds A:B")
+    train_seeds: str = Field("0:400", description="training seeds A:B")
     heldout_seeds: str = Field("100000:100064", description="held-out seeds A:B, disjoint from training")
     chunk: int = Field(50, ge=1, le=1000, description="characters per generator task, count")
 

@@ -1,6 +1,7 @@
 """The DrawingSpinUp workflow: wire the pipeline's tasks for every character, motion and camera.
 
 Per character:  prepare -> contour_mask (learned FFC-ResNet) or contour_mask_baseline -> inpaint
+                -> coarse_shape -> cut -> thin -> colorize
 Per motion:     read_motion
 Targets:        CHAR (everything of one character), CHAR/MOTION, CHAR/MOTION/CAMERA
 
@@ -43,8 +44,8 @@ def contour_node(g: Graph, job: Job, opts: Options, ch: Character, prep: Node) -
                  weights=Source(weights, "options.contour_weights"))
 
 
-def character_chain(g: Graph, job: Job, opts: Options, i: int, ch: Character) -> Node:
-    """Add the per-character stages; return the last one."""
+def image_chain(g: Graph, job: Job, opts: Options, i: int, ch: Character) -> tuple[Node, Node]:
+    """Add prepare, contour detection and inpainting; return (prepared, inpainted)."""
     where = f"characters[{i}]"
     prep = g.add(
         "prepare", ch.name, job.params_for("prepare", ch.params),
@@ -53,7 +54,29 @@ def character_chain(g: Graph, job: Job, opts: Options, i: int, ch: Character) ->
         joints=Source(ch.joints, f"{where}.joints") if ch.joints else None,
     )
     contour = contour_node(g, job, opts, ch, prep)
-    return g.add("inpaint", ch.name, job.params_for("inpaint", ch.params), prepared=prep, contour=contour)
+    return prep, g.add("inpaint", ch.name, job.params_for("inpaint", ch.params), prepared=prep, contour=contour)
+
+
+def geometry(g: Graph, job: Job, ch: Character, prep: Node, inp: Node, target: str, *, cut: bool = True,
+             thin: bool = True) -> Node:
+    """Add coarse shape, front-view cutting, thinning and colouring; return the coloured mesh's node."""
+    def params(task: str, **fixed) -> object:
+        return job.params_for(task, ch.params, {task: fixed} if fixed else {})
+
+    shape = g.nodes.get(f"{ch.name}:coarse_shape") or g.add(
+        "coarse_shape", ch.name, params("coarse_shape"), prepared=prep, inpainted=inp)
+    cut_target = ch.name if cut else target
+    mesh = g.nodes.get(f"{cut_target}:cut") or g.add("cut", cut_target, params("cut", enabled=cut),
+                                                    prepared=prep, shape=shape)
+    if thin:
+        mesh = g.add("thin", target, params("thin"), prepared=prep, mesh=mesh)
+    return g.add("colorize", target, params("colorize"), prepared=prep, inpainted=inp, shape=shape, mesh=mesh)
+
+
+def character_chain(g: Graph, job: Job, opts: Options, i: int, ch: Character) -> Node:
+    """Add the per-character stages; return the last one."""
+    prep, inp = image_chain(g, job, opts, i, ch)
+    return geometry(g, job, ch, prep, inp, ch.name)
 
 
 def build(job: Job) -> Graph:

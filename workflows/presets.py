@@ -15,5 +15,10 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     # The authors' settings where they differ from ours (kept for comparison runs).
     "paper": {},
     # Small images for end-to-end tests: every stage runs, in seconds.
-    "tiny": {"prepare": {"resolution": 128}},
+    "tiny": {
+        "prepare": {"resolution": 128},
+        "coarse_shape": {"resolution": 128},
+        "cut": {"max_faces": 20_000},
+        "colorize": {"turntable_views": 4, "turntable_size": 128},
+    },
 }
