@@ -59,8 +59,8 @@ def _parser() -> argparse.ArgumentParser:
     x.add_argument("targets", nargs="*", metavar="TARGET")
 
     ev = sub.add_parser("eval", help="measure a stage (contour: learned vs classical contour removal)")
-    ev.add_argument("what", choices=["contour"])
-    ev.add_argument("--seeds", default="100000:100064", help="synthetic held-out seeds A:B (default 100000:100064)")
+    ev.add_argument("what", choices=["contour", "geometry"])
+    ev.add_argument("--seeds", default=None, help="synthetic held-out seeds A:B (contour: 100000:100064, geometry: 100000:100008)")
     ev.add_argument("--job", type=Path, default=None, help="real drawings to score (default: the bundled demo job)")
     ev.add_argument("--weights", type=Path, default=None, help="FFC weights (default: the shipped ones)")
     ev.add_argument("--json", type=Path, default=None, metavar="FILE", help="also write the results as JSON")
@@ -182,11 +182,15 @@ def cmd_eval(args) -> int:
 
     console, executor = Console(quiet_cached=True), LocalExecutor(args.jobs)
     try:
-        doc = evaluate.contour(_store(args), executor, console, seeds=args.seeds, job=args.job, weights=args.weights)
+        if args.what == "contour":
+            doc = evaluate.contour(_store(args), executor, console, seeds=args.seeds or "100000:100064",
+                                   job=args.job, weights=args.weights)
+        else:
+            doc = evaluate.geometry(_store(args), executor, console, seeds=args.seeds or "100000:100008")
     finally:
         console.close()
         executor.close()
-    print(evaluate.contour_table(doc))
+    print(evaluate.contour_table(doc) if args.what == "contour" else evaluate.geometry_table(doc))
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(doc, indent=1, sort_keys=True))

@@ -18,18 +18,41 @@ def _read_json(store: Store, outcome, name: str) -> dict[str, Any]:
     return json.loads(store.objects.read_bytes(entry["digest"]))
 
 
-def contour(store: Store, executor, on_event, *, seeds: str, job: Path | None, weights: Path | None,
-            targets: list[str] = ()) -> dict[str, Any]:
-    """Evaluate contour removal on synthetic seeds and the job's drawings; return the results document."""
-    options: dict[str, Any] = {"seeds": seeds}
-    if weights is not None:
-        options["weights"] = str(Path(weights).absolute())
-    loaded = runs.load(job or DEMO_JOB, targets, workflow="workflows.contour_eval", options=options, motions=[])
+def _run(store: Store, executor, on_event, workflow: str, options: dict[str, Any], job: Path | None) -> dict:
+    loaded = runs.load(job or DEMO_JOB, (), workflow=workflow, options=options, motions=[])
     done = runs.make(loaded, store, executor, on_event)
     failed = [o for o in done.values() if o.status == "failed"]
     if failed:
         raise SpinupError(f"evaluation task {failed[0].node.task} ({failed[0].node.target}) failed: "
                           f"{failed[0].error}; log: {failed[0].log}")
+    return done
+
+
+def geometry(store: Store, executor, on_event, *, seeds: str) -> dict[str, Any]:
+    """Evaluate the geometry stages on synthetic seeds with ground-truth meshes."""
+    done = _run(store, executor, on_event, "workflows.geometry_eval", {"seeds": seeds}, None)
+    o = next(o for o in done.values() if o.node.task == "eval_geometry")
+    return {"seeds": seeds, **_read_json(store, o, "metrics.json")}
+
+
+def geometry_table(doc: dict[str, Any]) -> str:
+    """Format the geometry evaluation as a plain-text table."""
+    lines = [f"synthetic characters (seeds {doc['seeds']}, n={doc['count']}), means; "
+             f"{doc['seconds_per_character']:.1f} s per character (shape + 2 cuts + thin)",
+             f"{'variant':<16}{'IoU':>8}{'watertight':>12}{'Chamfer px':>12}{'% height':>10}{'thin err px':>13}"]
+    for var, label in (("nocut", "no-cut-no-thin"), ("cut", "only-cut"), ("thin", "cut-and-thin")):
+        r = doc["mean"][var]
+        lines.append(f"{label:<16}{r['iou']:>8.4f}{r['watertight']:>12.2f}{r['chamfer_px']:>12.2f}"
+                     f"{r['chamfer_pct_height']:>10.2f}{r['thin_mae_px']:>13.2f}")
+    return "\n".join(lines)
+
+
+def contour(store: Store, executor, on_event, *, seeds: str, job: Path | None, weights: Path | None) -> dict[str, Any]:
+    """Evaluate contour removal on synthetic seeds and the job's drawings; return the results document."""
+    options: dict[str, Any] = {"seeds": seeds}
+    if weights is not None:
+        options["weights"] = str(Path(weights).absolute())
+    done = _run(store, executor, on_event, "workflows.contour_eval", options, job)
     doc: dict[str, Any] = {"seeds": seeds, "synthetic": None, "real": {}}
     for nid, o in done.items():
         if o.node.task == "eval_contour" and o.outputs:

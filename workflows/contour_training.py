@@ -40,12 +40,12 @@ class Options(BaseModel):
         return v
 
 
-def synth_chunks(g: Graph, job: Job, seeds: range, chunk: int, label: str) -> list[Node]:
-    """Add generator tasks covering `seeds` in chunks; return them."""
+def synth_chunks(g: Graph, job: Job, seeds: range, chunk: int, label: str, **fixed) -> list[Node]:
+    """Add generator tasks covering `seeds` in chunks (with `fixed` generator params); return them."""
     nodes = []
     for start in range(seeds.start, seeds.stop, chunk):
         count = min(chunk, seeds.stop - start)
-        params = job.params_for("synth_bipeds", {"synth_bipeds": {"start": start, "count": count}})
+        params = job.params_for("synth_bipeds", {"synth_bipeds": {"start": start, "count": count, **fixed}})
         nodes.append(g.add("synth_bipeds", f"{label}/{start:06d}", params))
     return nodes
 

@@ -373,6 +373,34 @@ def bench_store(size: int, repeats: int) -> dict:
 
 
 # ------------------------------------------------------------------------------------------- main
+def bench_contour(repeats: int) -> dict:
+    """Time the shipped contour model on one 512² drawing (char1, prepared), after one warm-up."""
+    sys.path.insert(0, str(REPO))
+    import numpy as np
+    import torch
+
+    from tasks.contour_mask import load_model, predict
+    from tasks.prepare import prepare_arrays
+    from tasks.raster import read_mask, read_rgba
+    from workflows.drawing_spinup import SHIPPED_WEIGHTS
+
+    rgb, _ = read_rgba(EXAMPLES / "characters" / "char1" / "texture.png", "drawing")
+    mask = read_mask(EXAMPLES / "characters" / "char1" / "mask.png", "mask")
+    prep = prepare_arrays(rgb, mask, None, 512, 0.05)
+    t0 = time.perf_counter()
+    model = load_model(SHIPPED_WEIGHTS)
+    load_s = time.perf_counter() - t0
+    predict(model, prep.drawing, prep.mask)
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        predict(model, prep.drawing, prep.mask)
+        times.append(time.perf_counter() - t)
+    return {"median_s": round(med(times), 4), "min_s": round(min(times), 4), "load_s": round(load_s, 3),
+            "threads": torch.get_num_threads(), "repeats": repeats, "goal_s": 0.5,
+            "load_average": round(os.getloadavg()[0], 2)}
+
+
 def bench_dir() -> Path:
     d = REPO / "bench" / "results"
     d.mkdir(parents=True, exist_ok=True)
@@ -423,6 +451,12 @@ def table(res: dict) -> str:
         out.append(f"   put_tree of the 100 small files alone: {s['small_files']['put_tree_100x4KiB_median_s']:.3f}s "
                    f"({s['small_files']['ms_per_file']} ms/file); serial copy-then-hash model for (c): "
                    f"{s['serial_model_GBps']} GB/s; temp files removed: {s['cleaned_up']}")
+    c = res.get("contour")
+    if c:
+        out.append("")
+        out.append(f"3. contour inference (shipped FFC-ResNet, 512² char1, {c['threads']} threads, x{c['repeats']} after warm-up)")
+        out.append(f"   median {c['median_s']:.3f}s, min {c['min_s']:.3f}s (goal <= {c['goal_s']}s); model load {c['load_s']:.3f}s; "
+                   f"load average at start {c['load_average']}")
     return "\n".join(out)
 
 
@@ -430,7 +464,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m tests.bench.run", description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smoke version: 24 characters, 128 MiB artifact")
     ap.add_argument("--json", type=Path, default=None, help="where to write results (default bench/results/bench[-quick].json)")
-    ap.add_argument("--only", choices=["noop", "store"], default=None, help="run one benchmark")
+    ap.add_argument("--only", choices=["noop", "store", "contour"], default=None, help="run one benchmark")
     args = ap.parse_args(argv)
 
     n_chars, noop_reps = (24, 7) if args.quick else (120, 11)
@@ -447,6 +481,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.only in (None, "store"):
         print(f"[bench] store throughput on {size / GiB:g} GiB ...", flush=True)
         res["store"] = bench_store(size, store_reps)
+    if args.only in (None, "contour"):
+        print("[bench] contour inference ...", flush=True)
+        res["contour"] = bench_contour(5 if args.quick else 9)
     res["meta"]["bench_wall_s"] = round(time.perf_counter() - t0, 1)
 
     dest = args.json or bench_dir() / ("bench-quick.json" if args.quick else "bench.json")
