@@ -14,27 +14,17 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import Field
 
 from spinup.errors import JobError
 from spinup.graph import Graph, Source
 from spinup.job import Job
-from workflows.contour_training import parse_seeds, synth_chunks
+from workflows.contour_training import HeldoutOptions, parse_seeds, synth_chunks
 from workflows.drawing_spinup import SHIPPED_WEIGHTS
 
 
-class Options(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    seeds: str = Field("100000:100064", description="synthetic held-out seeds A:B")
-    chunk: int = Field(50, ge=1, le=1000, description="characters per generator task, count")
+class Options(HeldoutOptions):
     weights: Path | None = Field(None, description="FFC weights file (default: the shipped one)")
-
-    @field_validator("seeds")
-    @classmethod
-    def _seeds(cls, v: str) -> str:
-        parse_seeds(v)
-        return v
 
 
 def build(job: Job) -> Graph:

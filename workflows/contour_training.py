@@ -12,7 +12,9 @@ chunk = 200                     # characters per cached generator task
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from typing import Annotated
+
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
 from spinup.graph import Graph, Node
 from spinup.job import Job
@@ -26,18 +28,24 @@ def parse_seeds(text: str) -> range:
     return range(int(a), int(b))
 
 
+Seeds = Annotated[str, AfterValidator(lambda v: parse_seeds(v) and v)]  # "A:B", checked
+
+
+class HeldoutOptions(BaseModel):
+    """Options of the evaluation workflows: which synthetic held-out seeds, in chunks of how many."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    seeds: Seeds = Field("100000:100064", description="synthetic held-out seeds A:B")
+    chunk: int = Field(50, ge=1, le=1000, description="characters per generator task, count")
+
+
 class Options(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    train_seeds: str = Field("0:400", description="training seeds A:B")
-    heldout_seeds: str = Field("100000:100064", description="held-out seeds A:B, disjoint from training")
-    chunk: int = Field(50, ge=1, le=1000, description="characters per generator task, count")
-
-    @field_validator("train_seeds", "heldout_seeds")
-    @classmethod
-    def _seeds(cls, v: str) -> str:
-        parse_seeds(v)
-        return v
+    train_seeds: Seeds = Field("0:400", description="training seeds A:B")
+    heldout_seeds: Seeds = Field("100000:100064", description="held-out seeds A:B, disjoint from training")
+    chunk: int = Field(200, ge=1, le=1000, description="characters per generator task, count")
 
 
 def synth_chunks(g: Graph, job: Job, seeds: range, chunk: int, label: str, **fixed) -> list[Node]:

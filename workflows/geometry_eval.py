@@ -7,24 +7,16 @@ chunk = 8
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import Field
 
 from spinup.graph import Graph
 from spinup.job import Job
-from workflows.contour_training import parse_seeds, synth_chunks
+from workflows.contour_training import HeldoutOptions, Seeds, parse_seeds, synth_chunks
 
 
-class Options(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    seeds: str = Field("100000:100008", description="synthetic held-out seeds A:B")
+class Options(HeldoutOptions):
+    seeds: Seeds = Field("100000:100008", description="synthetic held-out seeds A:B")
     chunk: int = Field(8, ge=1, le=1000, description="characters per generator task, count")
-
-    @field_validator("seeds")
-    @classmethod
-    def _seeds(cls, v: str) -> str:
-        parse_seeds(v)
-        return v
 
 
 def build(job: Job) -> Graph:
