@@ -23,7 +23,7 @@ $(STAMP): pyproject.toml | $(PY)
 demo: $(STAMP)
 	$(SPINUP) make workflows/demo.toml -j $(JOBS)
 	$(SPINUP) export workflows/demo.toml out/demo
-	@echo "demo results: $(CURDIR)/out/demo/<character>/<task>/ (store: $(CURDIR)/.spinup)"
+	@echo "animations: $(CURDIR)/out/demo/animations/ (every stage: out/demo/<target>/<task>/; store: $(CURDIR)/.spinup)"
 
 test: $(STAMP)
 	$(PY) -m pytest -q -m "not slow"
@@ -33,6 +33,7 @@ test-all: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m tests.bench.run
+	$(PY) -m tests.bench.animate
 
 # Reproduce the shipped contour-detector weights (synthetic data -> train -> evaluate, all cached).
 weights: $(STAMP)

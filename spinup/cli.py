@@ -44,6 +44,8 @@ def _parser() -> argparse.ArgumentParser:
     m.add_argument("--until", default=None, metavar="TASK", help="stop each target's chain after TASK")
     m.add_argument("--pin", default=None, metavar="NAME", help="keep this run's results from gc under NAME")
     m.add_argument("--quiet-cached", action="store_true", help="do not print a line per cache hit")
+    m.add_argument("--device", default=None, choices=["auto", "cpu", "cuda"],
+                   help="where the networks run (default auto: CUDA when present); not part of any key")
 
     e = sub.add_parser("explain", help="say why each task of a target would (or would not) run")
     e.add_argument("job", type=Path)
@@ -58,12 +60,14 @@ def _parser() -> argparse.ArgumentParser:
     x.add_argument("dest", type=Path, metavar="DIR")
     x.add_argument("targets", nargs="*", metavar="TARGET")
 
-    ev = sub.add_parser("eval", help="measure a stage (contour: learned vs classical contour removal)")
-    ev.add_argument("what", choices=["contour", "geometry"])
+    ev = sub.add_parser("eval", help="measure a stage (contour removal, geometry, motion retargeting)")
+    ev.add_argument("what", choices=["contour", "geometry", "motion", "style"])
     ev.add_argument("--seeds", default=None, help="synthetic held-out seeds A:B (contour: 100000:100064, geometry: 100000:100008)")
-    ev.add_argument("--job", type=Path, default=None, help="real drawings to score (default: the bundled demo job)")
+    ev.add_argument("--job", type=Path, default=None, help="real drawings (and motions) to score (default: the bundled demo job)")
     ev.add_argument("--weights", type=Path, default=None, help="FFC weights (default: the shipped ones)")
     ev.add_argument("--json", type=Path, default=None, metavar="FILE", help="also write the results as JSON")
+    ev.add_argument("--sheet", type=Path, default=None, metavar="PNG",
+                    help="motion: also render every clip from the front at 2 fps and write a contact sheet")
     ev.add_argument("-j", "--jobs", type=int, default=2)
 
     st = sub.add_parser("store", help="maintain the artifact store")
@@ -87,6 +91,8 @@ def cmd_make(args) -> int:
     from spinup.executors import make_executor
 
     t0 = time.perf_counter()
+    if args.device:
+        os.environ["SPINUP_DEVICE"] = args.device  # read by the workers (tasks.style_net.pick_device)
     loaded = runs.load(args.job, args.targets, args.until)
     store = _store(args)
     if args.dry_run:
@@ -185,12 +191,18 @@ def cmd_eval(args) -> int:
         if args.what == "contour":
             doc = evaluate.contour(_store(args), executor, console, seeds=args.seeds or "100000:100064",
                                    job=args.job, weights=args.weights)
+        elif args.what == "style":
+            doc = evaluate.style(_store(args), executor, console, job=args.job)
+        elif args.what == "motion":
+            doc = evaluate.motion(_store(args), executor, console, job=args.job, sheet=args.sheet)
         else:
             doc = evaluate.geometry(_store(args), executor, console, seeds=args.seeds or "100000:100008")
     finally:
         console.close()
         executor.close()
-    print(evaluate.contour_table(doc) if args.what == "contour" else evaluate.geometry_table(doc))
+    tables = {"contour": evaluate.contour_table, "geometry": evaluate.geometry_table, "motion": evaluate.motion_table,
+              "style": evaluate.style_table}
+    print(tables[args.what](doc))
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(doc, indent=1, sort_keys=True))

@@ -15,9 +15,37 @@ from spinup.errors import UsageError
 _EVENTS = None  # set in each local worker process by _init_worker
 
 
-def _init_worker(events) -> None:
+def _init_worker(events, threads: int, owner: int) -> None:
+    import os
+
     global _EVENTS
     _EVENTS = events
+    # Share the cores between the workers: torch with more threads than free cores slows its small
+    # ops 20-40x (every parallel region waits for a descheduled thread). Not part of any task key.
+    os.environ.setdefault("SPINUP_THREADS", str(threads))
+    _die_with_owner(owner)
+
+
+def _die_with_owner(owner: int) -> None:
+    """Terminate this worker soon after the process that started the pool is gone (e.g. the CLI was
+    SIGKILLed): a worker left in a long training task would otherwise hold a core for minutes."""
+    import os
+    import signal
+    import threading
+    import time
+
+    def watch() -> None:
+        while True:
+            time.sleep(1.0)
+            try:
+                os.kill(owner, 0)
+            except ProcessLookupError:
+                os.kill(os.getpid(), signal.SIGTERM)
+                return
+            except PermissionError:  # alive, owned by someone else: cannot happen for our parent
+                pass
+
+    threading.Thread(target=watch, name="spinup-owner-watch", daemon=True).start()
 
 
 def _emit(event: dict[str, Any]) -> None:
@@ -53,8 +81,11 @@ class LocalExecutor:
             # forkserver: workers start from a clean process, not a fork of this threaded one.
             ctx = mp.get_context("forkserver")
             self._events = ctx.Queue()
+            import os
+
+            threads = max(1, (os.cpu_count() or 1) // self.jobs)
             self._pool = cf.ProcessPoolExecutor(self.jobs, mp_context=ctx, initializer=_init_worker,
-                                                initargs=(self._events,))
+                                                initargs=(self._events, threads, os.getpid()))
         return self._pool
 
     def submit(self, spec: dict[str, Any]) -> cf.Future:

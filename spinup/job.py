@@ -49,6 +49,7 @@ class Character(_Strict):
 class Motion(_Strict):
     name: str = Field(pattern=NAME, description="target name of the motion")
     bvh: Path = Field(description="the motion, a BVH file")
+    mapping: Path | None = Field(None, description="bone mapping file (TOML/JSON/YAML: target bone = source joint)")
     params: dict[str, dict[str, Any]] = Field(default_factory=dict, description="per-task overrides")
 
 
@@ -150,7 +151,7 @@ def _check(job: Job, path: Path) -> Job:
             if group == "characters" and item.name in RESERVED:
                 raise JobError(f"{path}: key 'characters[{i}].name': {item.name!r} is reserved; choose another name")
             updates = {}
-            for field in ("drawing", "mask", "joints", "bvh"):
+            for field in ("drawing", "mask", "joints", "bvh", "mapping"):
                 p = getattr(item, field, None)
                 if p is None:
                     continue

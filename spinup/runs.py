@@ -136,4 +136,21 @@ def export(loaded: Loaded, store: Store, dest: Path) -> tuple[list[Path], list[N
             (folder / rel).unlink(missing_ok=True)
         store.objects.materialize(o.outputs["entries"], folder, link=False)
         written.extend(folder / rel for rel in o.outputs["entries"])
+        written.extend(_readable_copies(loaded, node, folder, dest))
     return written, missing
+
+
+def _readable_copies(loaded: Loaded, node: Node, folder: Path, dest: Path) -> list[Path]:
+    """Copy the files the workflow's EXPORTS names ({task: {file: "pattern with {name}"}}) to readable paths."""
+    import importlib
+    import shutil
+
+    exports = getattr(importlib.import_module(loaded.job.workflow), "EXPORTS", {}).get(node.task, {})
+    out = []
+    for rel, pattern in exports.items():
+        if (folder / rel).is_file():
+            target = dest / pattern.format(name=node.target.replace("/", "_"))
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(folder / rel, target)
+            out.append(target)
+    return out

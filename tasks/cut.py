@@ -84,6 +84,10 @@ def clean(verts: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]
 def decimate(verts: np.ndarray, faces: np.ndarray, max_faces: int) -> tuple[np.ndarray, np.ndarray]:
     """Quadric edge collapse to at most `max_faces` triangles, keeping topology; (N', 3), (M', 3)."""
     import numpy as np
+
+    from tasks.shared_libraries import share_native_libraries
+
+    share_native_libraries()  # before pymeshlab, so a later bpy task in this worker still imports
     import pymeshlab
 
     if max_faces <= 0 or len(faces) <= max_faces:

@@ -1,17 +1,21 @@
 """The DrawingSpinUp workflow: wire the pipeline's tasks for every character, motion and camera.
 
 Per character:  prepare -> contour_mask (learned FFC-ResNet) or contour_mask_baseline -> inpaint
-                -> coarse_shape -> cut -> thin -> colorize
+                -> coarse_shape -> cut -> thin -> colorize -> rig -> keyframe
+                -> train_texture -> train_outline (the two stylisation U-Nets) -> stylize (the keyframe)
 Per motion:     read_motion
+Per character and motion: retarget;  and per camera: render -> stylize -> encode
 Targets:        CHAR (everything of one character), CHAR/MOTION, CHAR/MOTION/CAMERA
 
 [options]
 contour = "ffc"                      # or "baseline": the classical detector (paper's ablation)
 contour_weights = "path/to/x.pt"     # default: the weights shipped in tasks/weights/
+perceptual_weights = "vgg19.pth"     # optional local VGG19 weights for the perceptual loss
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
@@ -19,8 +23,12 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from spinup.errors import JobError
 from spinup.graph import Graph, Node, Source
-from spinup.job import Character, Job
+from spinup.job import Character, Job, Motion
+from spinup.task import get_task
 
+# `spinup export` also copies these under readable names: DIR/animations/char1_dab_front.gif, ...
+EXPORTS = {"encode": {"animation.gif": "animations/{name}.gif", "animation.mp4": "animations/{name}.mp4",
+                      "strip.gif": "animations/{name}_strip.gif"}}
 SHIPPED_WEIGHTS = Path(__file__).resolve().parents[1] / "tasks" / "weights" / "contour_ffc.pt"
 
 
@@ -29,6 +37,8 @@ class Options(BaseModel):
 
     contour: Literal["ffc", "baseline"] = Field("ffc", description="contour-line detector")
     contour_weights: Path | None = Field(None, description="FFC weights file (default: the shipped one)")
+    perceptual_weights: Path | None = Field(None, description="local VGG19 weights for the stylisation's perceptual "
+                                            "loss (default: none; see train_texture's `perceptual`)")
 
 
 def contour_node(g: Graph, job: Job, opts: Options, ch: Character, prep: Node) -> Node:
@@ -73,10 +83,61 @@ def geometry(g: Graph, job: Job, ch: Character, prep: Node, inp: Node, target: s
     return g.add("colorize", target, params("colorize"), prepared=prep, inpainted=inp, shape=shape, mesh=mesh)
 
 
-def character_chain(g: Graph, job: Job, opts: Options, i: int, ch: Character) -> Node:
-    """Add the per-character stages; return the last one."""
+@dataclass
+class CharacterNodes:
+    """The per-character nodes later stages read."""
+
+    prepared: Node
+    inpainted: Node
+    mesh: Node
+    rig: Node
+    keyframe: Node
+    texture: Node
+    outline: Node
+    rest: Node  # the stylised rest-pose keyframe: style preservation is judged on it
+
+
+def character_chain(g: Graph, job: Job, opts: Options, i: int, ch: Character) -> CharacterNodes:
+    """Add the per-character stages: images, geometry, rig and the rest-pose keyframe."""
     prep, inp = image_chain(g, job, opts, i, ch)
-    return geometry(g, job, ch, prep, inp, ch.name)
+    mesh = geometry(g, job, ch, prep, inp, ch.name)
+    rig = g.add("rig", ch.name, job.params_for("rig", ch.params), prepared=prep, mesh=mesh)
+    edges = {k: v for k, v in job.params_for("render", ch.params).model_dump().items()
+             if k in get_task("keyframe").params.model_fields}
+    key = g.add("keyframe", ch.name, job.params_for("keyframe", {"keyframe": edges}, ch.params), prepared=prep,
+                mesh=mesh, rig=rig)
+    vgg = None
+    if opts.perceptual_weights:
+        vgg = Source(job.resolve(opts.perceptual_weights), "options.perceptual_weights")
+        if not vgg.path.is_file():
+            raise JobError(f"{job.path}: key 'options.perceptual_weights': file not found: {vgg.path}")
+    tex = g.add("train_texture", ch.name, job.params_for("train_texture", ch.params), keyframe=key, inpainted=inp,
+                vgg=vgg)
+    outl = g.add("train_outline", ch.name, job.params_for("train_outline", ch.params), keyframe=key, prepared=prep,
+                 texture=tex, vgg=vgg)
+    rest = g.add("stylize", ch.name, job.params_for("stylize", ch.params), frames=key, texture=tex, outline=outl)
+    return CharacterNodes(prep, inp, mesh, rig, key, tex, outl, rest)
+
+
+def motion_chain(g: Graph, job: Job, c: CharacterNodes, ch: Character, m: Motion, i: int, motion: Node
+                 ) -> dict[str, list[Node]]:
+    """Add retargeting of one motion and its render per camera; return the nodes of each target."""
+    target = f"{ch.name}/{m.name}"
+    anim = g.add("retarget", target, job.params_for("retarget", ch.params, m.params), rig=c.rig, motion=motion,
+                 mesh=c.mesh, mapping=Source(m.mapping, f"motions[{i}].mapping") if m.mapping else None)
+    out = {target: [anim]}
+    for cam in job.cameras:
+        camera = {"render": {"azimuth": cam.azimuth, "elevation": cam.elevation, "orbit": cam.orbit}}
+        where = f"{target}/{cam.name}"
+        frames = g.add("render", where, job.params_for("render", ch.params, m.params, camera),
+                       mesh=c.mesh, rig=c.rig, animation=anim)
+        styl = g.add("stylize", where, job.params_for("stylize", ch.params, m.params), frames=frames,
+                     texture=c.texture, outline=c.outline)
+        clip = g.add("encode", where, job.params_for("encode", ch.params, m.params), stylized=styl, frames=frames,
+                     prepared=c.prepared)
+        out[target].append(clip)
+        out[where] = [clip]
+    return out
 
 
 def build(job: Job) -> Graph:
@@ -91,10 +152,11 @@ def build(job: Job) -> Graph:
         for i, m in enumerate(job.motions)
     }
     for i, ch in enumerate(job.characters):
-        last = character_chain(g, job, opts, i, ch)
-        g.target(ch.name, [last, *motions.values()])
-        for name, motion in motions.items():
-            g.target(f"{ch.name}/{name}", [last, motion])
-            for cam in job.cameras:
-                g.target(f"{ch.name}/{name}/{cam.name}", [last, motion])
+        c = character_chain(g, job, opts, i, ch)
+        g.target(ch.name, [c.rest])
+        for k, m in enumerate(job.motions):
+            for name, nodes in motion_chain(g, job, c, ch, m, k, motions[m.name]).items():
+                g.target(name, nodes)
+                if name.count("/") == 1:
+                    g.target(ch.name, nodes)
     return g

@@ -12,13 +12,28 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "default": {},
     # Same stages, chosen for turnaround on a 2-core CPU; later stages add their fast settings here.
     "fast": {},
-    # The authors' settings where they differ from ours (kept for comparison runs).
-    "paper": {},
+    # The authors' settings where they differ from ours (kept for comparison runs): their U-Nets
+    # (RIC everywhere in U_texture, 7 blocks, 7x7 outer convs, L1 + LSGAN + perceptual, ~10k steps;
+    # hours per character on this CPU) and Canny-on-depth edges.
+    "paper": {
+        "render": {"edges": "depth_canny"},
+        "train_texture": {"width": 32, "blocks": 7, "k_outer": 7, "smoothers": 2, "residual": False, "steps": 10000,
+                          "batch": 40, "lr": 4e-4, "weight_decay": 1e-5, "w_l1": 4.0, "w_adv": 0.5, "w_perc": 6.0,
+                          "perceptual": "random", "holdout": 0.0, "rot90": False, "bf16": False, "ric": "all"},
+        "train_outline": {"width": 32, "blocks": 7, "k_outer": 7, "smoothers": 2, "residual": False, "steps": 10000,
+                          "batch": 40, "lr": 4e-4, "weight_decay": 1e-5, "w_l1": 4.0, "w_adv": 0.5, "w_perc": 6.0,
+                          "perceptual": "random", "holdout": 0.0, "rot90": False, "bf16": False, "ric": "none"},
+    },
     # Small images for end-to-end tests: every stage runs, in seconds.
     "tiny": {
         "prepare": {"resolution": 128},
         "coarse_shape": {"resolution": 128},
         "cut": {"max_faces": 20_000},
         "colorize": {"turntable_views": 4, "turntable_size": 128},
+        "retarget": {"fps": 10.0, "end_s": 1.0},
+        "render": {"max_frames": 6, "preview_size": 64},
+        "train_texture": {"steps": 120, "eval_every": 40, "batch": 16},
+        "train_outline": {"steps": 120, "eval_every": 40, "batch": 16},
+        "encode": {"gif_size": 64},
     },
 }

@@ -9,8 +9,20 @@ from pathlib import Path
 import pytest
 
 from conftest import EXAMPLES, spinup, statuses
+from tasks.frames import read_frame
+from tasks.raster import read_prepared, read_rgba
 
-CHAR_TASKS = {"prepare", "contour_mask", "inpaint", "coarse_shape", "cut", "thin", "colorize"}
+
+def masked_psnr(a, b, mask) -> float:
+    """PSNR (dB) of two (R, R, 3) uint8 images over the (R, R) bool mask."""
+    import numpy as np
+
+    err = ((a.astype(float) - b.astype(float))[mask] ** 2).mean()
+    return float(10 * np.log10(255.0 ** 2 / max(err, 1e-9)))
+
+CHAR_TASKS = {"prepare", "contour_mask", "inpaint", "coarse_shape", "cut", "thin", "colorize", "rig", "keyframe",
+              "train_texture", "train_outline"}
+MOTION_TASKS = {"read_motion", "retarget", "render", "stylize", "encode"}
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +40,7 @@ def job(tmp_path_factory) -> Path:
 def test_tiny_pipeline_builds_then_caches(job: Path):
     spinup("make", "job.toml", "-j", "2", "--report", "r1.json", cwd=job)
     st = statuses(job / "r1.json")
-    assert {t for t, _ in st} == CHAR_TASKS | {"read_motion"} and set(st.values()) == {"ran"}
+    assert {t for t, _ in st} == CHAR_TASKS | MOTION_TASKS and set(st.values()) == {"ran"}
     spinup("export", "job.toml", "out", cwd=job)
     out = job / "out" / "char1"
     for f in ("prepare/mask.png", "contour_mask/contour_mask.png", "inpaint/inpainted.png", "colorize/mesh.glb",
@@ -36,6 +48,21 @@ def test_tiny_pipeline_builds_then_caches(job: Path):
         assert (out / f).stat().st_size > 0, f
     doc = json.loads((out / "prepare" / "joints.json").read_text())
     assert doc["size"] == [128, 128] and doc["estimated"] is False
+    assert json.loads((out / "keyframe" / "keyframe.json").read_text())["mask_iou"] >= 0.98
+    score = json.loads((out / "m" / "retarget" / "consistency.json").read_text())
+    assert score["table"] == "fair" and score["overall"]["mean"] <= 3.0
+    frames = json.loads((out / "m" / "front" / "render" / "frames.json").read_text())
+    assert frames["count"] == 6 and frames["size"] == 160  # the canvas leaves a margin for raised arms
+    assert (out / "m" / "front" / "render" / "preview.gif").stat().st_size > 0
+    for f in ("animation.gif", "animation.mp4", "strip.gif", "png/0005.png"):
+        assert (out / "m" / "front" / "encode" / f).stat().st_size > 0, f
+    for f in ("char1_m_front.gif", "char1_m_front.mp4", "char1_m_front_strip.gif"):
+        assert (job / "out" / "animations" / f).stat().st_size > 0, f
+    # even the tiny preset's few training steps bring the rest-pose frame closer to the drawing
+    drawing, mask = read_prepared(out / "prepare")
+    plain = read_frame(out / "keyframe", 0).color
+    styled = read_rgba(out / "stylize" / "frames" / "0000_stylized.png", "stylized")[0]
+    assert masked_psnr(styled, drawing, mask) > masked_psnr(plain, drawing, mask) + 0.5
     spinup("make", "job.toml", "--report", "r2.json", cwd=job)
     assert set(statuses(job / "r2.json").values()) == {"cached"}
 
@@ -45,4 +72,6 @@ def test_changing_only_the_motion_keeps_every_character_task(job: Path):
     shutil.copy(EXAMPLES / "motions" / "wave_hello.bvh", job / "motion.bvh")
     spinup("make", "job.toml", "--report", "r3.json", cwd=job)
     st = statuses(job / "r3.json")
-    assert {k for k, v in st.items() if v == "ran"} == {("read_motion", "motions/m")}
+    assert {k for k, v in st.items() if v == "ran"} == {
+        ("read_motion", "motions/m"), ("retarget", "char1/m"), ("render", "char1/m/front"),
+        ("stylize", "char1/m/front"), ("encode", "char1/m/front")}

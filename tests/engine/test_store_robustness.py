@@ -115,3 +115,28 @@ def test_silent_corruption_is_never_served_and_verify_quarantines(textjob: TextJ
     st2 = textjob.make()
     assert st2[("wf_strip", "a")] == "ran" and st2[("wf_upper", "a")] == "ran"
     spinup("store", "verify", cwd=textjob.root)
+
+
+def test_workers_exit_when_the_make_is_killed(tmp_path: Path):
+    job = TextJob(tmp_path, chars=("a", "b"), motions=("walk",))
+    job.params["wf_strip"] = "sleep = 30"  # long tasks: the workers are busy when the make dies
+    job.write()
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(FIXTURES), str(ROOT)])}
+    p = subprocess.Popen([sys.executable, "-m", "spinup.cli", "make", "job.toml", "-j", "2"], cwd=job.root, env=env,
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+    def workers() -> list[str]:
+        out = subprocess.run(["ps", "-eww", "-o", "pid,args"], capture_output=True, text=True).stdout
+        return [line for line in out.splitlines() if "forkserver" in line and str(tmp_path) in line]
+
+    deadline = time.monotonic() + 10
+    while len(workers()) < 2 and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert workers(), "the make never started its workers"
+    time.sleep(1.0)
+    p.kill()  # only the CLI: its workers must notice on their own
+    p.wait()
+    deadline = time.monotonic() + 10
+    while workers() and time.monotonic() < deadline:
+        time.sleep(0.5)
+    assert not workers()
