@@ -6,11 +6,9 @@ feed inpaint. The weights file is what train_contour writes: {"format", "config"
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from spinup.errors import InputError
 from spinup.task import Field, Params, TaskContext, task
 from tasks.contour_mask_baseline import contour_overlay
 from tasks.ffc_resnet import FORMAT
@@ -28,39 +26,14 @@ class ContourMaskParams(Params):
     threshold: float = Field(0.5, gt=0, lt=1, description="contour probability above which a pixel is contour, 0..1")
 
 
-def read_weights(path: Path) -> dict:
-    """Load and check a weights file (or a train_contour output holding one); InputError (one line) otherwise."""
-    import torch
-
-    path = Path(path)
-    if path.is_dir():  # a train_contour output directory rather than its weights.pt
-        path = path / "weights.pt"
-    if not path.is_file():
-        raise InputError(f"weights: file {path} does not exist; {_EXPECTED}")
-    try:
-        doc = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as e:  # noqa: BLE001  (pickle, zip and torch errors alike mean "not a weights file")
-        why = str(e).splitlines()[0][:120] if str(e) else type(e).__name__
-        raise InputError(f"weights: {path} cannot be read as a torch file ({why}); {_EXPECTED}") from None
-    fmt = doc.get("format") if isinstance(doc, dict) else None
-    if fmt != FORMAT or not isinstance(doc.get("config"), dict) or not isinstance(doc.get("state_dict"), dict):
-        raise InputError(f"weights: {path} is not a spinup FFC contour model (format {fmt!r}); {_EXPECTED}")
-    return doc
-
-
 def load_model(path: Path):  # -> torch.nn.Module
     """Build the FFC-ResNet stored in a weights file, fused and channels-last for CPU inference."""
     import torch
 
     from tasks.ffc_resnet import build, fuse_for_inference
+    from tasks.torch_model import load_network
 
-    doc = read_weights(path)
-    try:
-        model = build(**doc["config"])
-        model.load_state_dict({k: v.float() for k, v in doc["state_dict"].items()})
-    except (TypeError, ValueError, RuntimeError) as e:
-        why = str(e).replace("\n", " ")[:160]
-        raise InputError(f"weights: {path} does not match its config ({why}); {_EXPECTED}") from None
+    model, _ = load_network(path, "weights", FORMAT, "spinup FFC contour model", _EXPECTED, build)
     return fuse_for_inference(model).to(memory_format=torch.channels_last)
 
 
@@ -70,8 +43,9 @@ def predict(model, rgb: np.ndarray, mask: np.ndarray) -> np.ndarray:
     import torch
 
     from tasks.ffc_resnet import to_input
+    from tasks.torch_model import torch_threads
 
-    torch.set_num_threads(os.cpu_count() or 1)
+    torch.set_num_threads(torch_threads())
     h, w = mask.shape
     m = model.multiple
     ph, pw = -h % m, -w % m

@@ -58,23 +58,6 @@ def pick_device(value: str | None = None) -> str:
     return v
 
 
-def torch_threads() -> int:
-    """CPU threads for torch: SPINUP_THREADS when set (not a task param: results do not depend on it), else every core.
-
-    On a shared 2-core machine two processes with 2 threads each slow torch's small ops ~20-40×
-    (every parallel region waits for a descheduled thread); set SPINUP_THREADS=1 when sharing."""
-    v = os.environ.get("SPINUP_THREADS", "").strip()
-    if v:
-        try:
-            n = int(v)
-        except ValueError:
-            raise InputError(f"SPINUP_THREADS={v!r}; expected a positive integer") from None
-        if n < 1:
-            raise InputError(f"SPINUP_THREADS={v!r}; expected a positive integer")
-        return n
-    return os.cpu_count() or 1
-
-
 def ric_grid(h: int, w: int):  # -> torch.Tensor (1, 9·h, w, 2)
     """grid_sample grid (align_corners=True) of the 9 RIC taps of every pixel of an h × w map.
 

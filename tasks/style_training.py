@@ -133,13 +133,14 @@ def train_patches(net_config: dict, x: np.ndarray, y: np.ndarray, centres: np.nd
 
     x (C, H, W) guidance, y (3, H, W) target (float32, see module doc), centres (N, 2) from
     patch_centres; `settings` overrides TRAIN_DEFAULTS; `progress(iterable, total, label)` as
-    TaskContext.progress. Threads: style_net.torch_threads(); device: tasks.style_net.pick_device()."""
+    TaskContext.progress. Threads: tasks.torch_model.torch_threads(); device: tasks.style_net.pick_device()."""
     import copy
 
     import numpy as np
     import torch
 
-    from tasks.style_net import build, discriminator, n_parameters, perceptual_features, pick_device, torch_threads
+    from tasks.style_net import build, discriminator, n_parameters, perceptual_features, pick_device
+    from tasks.torch_model import torch_threads
 
     s = {**TRAIN_DEFAULTS, **settings}
     unknown = set(settings) - set(TRAIN_DEFAULTS)
@@ -289,7 +290,7 @@ def infer(model, x: np.ndarray, batch: int = 2, bf16: bool = True) -> np.ndarray
     import numpy as np
     import torch
 
-    from tasks.style_net import torch_threads
+    from tasks.torch_model import torch_threads
 
     single = x.ndim == 3
     xs = x[None] if single else x
@@ -324,32 +325,11 @@ def save_weights(path, model, **extra: Any) -> None:
 
 def load_weights(path, role: str):  # -> torch.nn.Module (fused, eval, channels-last, on the picked device)
     """Load a weights.pt (or a directory holding one) written by save_weights; InputError (one line) otherwise."""
-    from pathlib import Path
-
-    import torch
-
     from tasks.style_net import FORMAT, build
+    from tasks.torch_model import load_network
 
     expected = f"expected a weights.pt written by train_texture / train_outline (format {FORMAT!r})"
-    path = Path(path)
-    if path.is_dir():
-        path = path / "weights.pt"
-    if not path.is_file():
-        raise InputError(f"{role}: file {path} does not exist; {expected}")
-    try:
-        doc = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as e:  # noqa: BLE001  (pickle, zip and torch errors alike mean "not a weights file")
-        why = str(e).splitlines()[0][:120] if str(e) else type(e).__name__
-        raise InputError(f"{role}: {path} cannot be read as a torch file ({why}); {expected}") from None
-    fmt = doc.get("format") if isinstance(doc, dict) else None
-    if fmt != FORMAT or not isinstance(doc.get("config"), dict) or not isinstance(doc.get("state_dict"), dict):
-        raise InputError(f"{role}: {path} is not a spinup style U-Net (format {fmt!r}); {expected}")
-    try:
-        model = build(**doc["config"])
-        model.load_state_dict(doc["state_dict"])
-    except (TypeError, ValueError, RuntimeError) as e:
-        why = str(e).replace("\n", " ")[:160]
-        raise InputError(f"{role}: {path} does not match its config ({why}); {expected}") from None
+    model, _ = load_network(path, role, FORMAT, "spinup style U-Net", expected, build)
     return prepare_for_inference(model)
 
 
