@@ -113,7 +113,7 @@ def write_sheet(store: Store, done: dict, path: Path, thumb: int = 128, per_clip
 
     import numpy as np
 
-    from tasks.frames import read_frame, read_index
+    from tasks.frames import on_white, read_frame, read_index
     from tasks.raster import write_png
 
     clips: dict[str, dict[str, Any]] = {}
@@ -131,8 +131,7 @@ def write_sheet(store: Store, done: dict, path: Path, thumb: int = 128, per_clip
                 store.objects.materialize(clips[char][motion_name].outputs["entries"], d, link=False)
                 n = read_index(d)["count"]
                 for i in np.linspace(0, n - 1, per_clip).round().astype(int):
-                    f = read_frame(d, int(i))
-                    cells.append(_thumb(np.where(f.mask[..., None], f.color, 255).astype(np.uint8), thumb))
+                    cells.append(_thumb(on_white(read_frame(d, int(i))), thumb))
             rows.append(np.concatenate(cells, 1))
     width = max(r.shape[1] for r in rows)
     sheet = np.concatenate([np.pad(r, ((0, 0), (0, width - r.shape[1]), (0, 0)), constant_values=255) for r in rows])

@@ -37,31 +37,6 @@ def composite(rgba: np.ndarray, background: tuple[int, int, int]) -> np.ndarray:
     return np.rint(rgba[..., :3] * a + np.asarray(background, np.float32) * (1 - a)).astype(np.uint8)
 
 
-def read_rgba_png(path: Path) -> np.ndarray:
-    """(S, S, 4) uint8 RGBA of a PNG (opaque when it has no alpha)."""
-    import cv2
-    import numpy as np
-
-    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if img is None:
-        raise InputError(f"encode: cannot read {path.name}, expected a PNG written by stylize")
-    if img.ndim == 2:
-        img = cv2.cvtColor(img, cv2.COLOR_GRAY2BGR)
-    if img.shape[2] == 3:
-        img = np.dstack([img, np.full(img.shape[:2], 255, np.uint8)])
-    return cv2.cvtColor(img, cv2.COLOR_BGRA2RGBA)
-
-
-def write_gif(path: Path, frames: list, fps: float, size: int | None = None) -> None:
-    """Write (H, W, 3) uint8 frames as a looping GIF (optionally resized to height `size`)."""
-    from PIL import Image
-
-    ims = [Image.fromarray(f) for f in frames]
-    if size:
-        ims = [im.resize((round(im.width * size / im.height), size), Image.LANCZOS) for im in ims]
-    ims[0].save(path, save_all=True, append_images=ims[1:], duration=max(20, round(1000 / fps)), loop=0)
-
-
 def write_mp4(path: Path, frames: list, fps: float) -> None:
     """Write (H, W, 3) uint8 frames (even sides) as an MP4 file."""
     import cv2
@@ -93,14 +68,16 @@ def panel(img: np.ndarray, side: int) -> np.ndarray:
       libraries=("numpy", "opencv-contrib-python-headless", "pillow"))
 def encode(ctx: TaskContext, params: EncodeParams, stylized: Path, frames: Path, prepared: Path) -> None:
     """Write the stylised frames as GIF / MP4 / PNGs, and the comparison strip."""
-    from tasks.frames import read_frame, read_index
+    import numpy as np
+
+    from tasks.frames import read_frame, read_index, write_gif
     from tasks.raster import read_prepared, write_png
 
     doc = json.loads((Path(stylized) / "stylized.json").read_text(encoding="utf-8"))
     n, fps = int(doc["count"]), float(doc["fps"])
     if n < 1:
         raise InputError("encode: stylized.json lists 0 frames, expected at least one")
-    clip = [composite(read_rgba_png(Path(stylized) / "frames" / f"{i:04d}_stylized.png"), params.background)
+    clip = [composite(_rgba(Path(stylized) / "frames" / f"{i:04d}_stylized.png"), params.background)
             for i in ctx.progress(range(n), label="read")]
     written = []
     if params.png:
@@ -120,15 +97,18 @@ def encode(ctx: TaskContext, params: EncodeParams, stylized: Path, frames: Path,
         strip = []
         for i, f in enumerate(clip):
             raw = read_frame(frames, i)
-            strip.append(__import__("numpy").concatenate(
-                [drawing, panel(composite(_rgba(raw), params.background), side), panel(f, side)], 1))
+            plain = composite(np.dstack([raw.color, raw.mask.astype(np.uint8) * 255]), params.background)
+            strip.append(np.concatenate([drawing, panel(plain, side), panel(f, side)], 1))
         write_gif(ctx.out / "strip.gif", strip, fps, params.gif_size)
         written.append("strip.gif")
     (ctx.out / "encode.json").write_text(json.dumps({"frames": n, "fps": fps, "files": written}, indent=2) + "\n")
 
 
-def _rgba(frame) -> np.ndarray:
-    """(S, S, 4) uint8 RGBA of a rendered frame (alpha = mask)."""
+def _rgba(path: Path) -> np.ndarray:
+    """(S, S, 4) uint8 RGBA of a stylised frame (opaque when the PNG has no alpha)."""
     import numpy as np
 
-    return np.dstack([frame.color, frame.mask.astype(np.uint8) * 255])
+    from tasks.raster import read_rgba
+
+    rgb, alpha = read_rgba(path, "stylized frame")
+    return np.dstack([rgb, alpha if alpha is not None else np.full(rgb.shape[:2], 255, np.uint8)])

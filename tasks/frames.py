@@ -110,3 +110,20 @@ def read_index(directory: Path) -> dict:
     if doc.get("format") != FRAMES_FORMAT:
         raise InputError(f"frames: frames.json format {doc.get('format')!r}, expected {FRAMES_FORMAT!r}")
     return doc
+
+
+def on_white(frame: Frame) -> np.ndarray:
+    """(S, S, 3) uint8 colour of a frame over a white background."""
+    import numpy as np
+
+    return np.where(frame.mask[..., None], frame.color, 255).astype(np.uint8)
+
+
+def write_gif(path: Path, frames: list, fps: float, size: int | None = None) -> None:
+    """Write (H, W, 3) uint8 frames as a looping GIF (optionally resized to height `size`)."""
+    from PIL import Image
+
+    ims = [Image.fromarray(f) for f in frames]
+    if size:
+        ims = [im.resize((round(im.width * size / im.height), size), Image.LANCZOS) for im in ims]
+    ims[0].save(path, save_all=True, append_images=ims[1:], duration=max(20, round(1000 / fps)), loop=0)

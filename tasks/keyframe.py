@@ -10,7 +10,8 @@ import json
 from pathlib import Path
 
 from spinup.task import TaskContext, task
-from tasks.render import EdgeParams, build_scene, depth_scale, on_white, to_frame
+from tasks.frames import on_white
+from tasks.render import EdgeParams, build_scene, depth_scale, to_frame
 
 
 @task(params=EdgeParams, inputs=("prepared", "mesh", "rig"), outputs=("frames.json", "keyframe.json"),

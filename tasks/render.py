@@ -121,22 +121,6 @@ def to_frame(raw: Any, params: EdgeParams, cam_dist: float, side: int) -> Any:
     return Frame(color, raw.mask, raw.pos, edge_map(raw, params, depth), depth)
 
 
-def write_preview(path: Path, colors: list, fps: float, size: int) -> None:
-    """Write the (S, S, 3) uint8 colour frames (RGBA composited over white) as a looping GIF."""
-    from PIL import Image
-
-    frames = [Image.fromarray(c).resize((size, size), Image.BILINEAR) for c in colors]
-    frames[0].save(path, save_all=True, append_images=frames[1:], duration=max(20, round(1000 / fps)), loop=0,
-                   optimize=False)
-
-
-def on_white(frame: Any) -> np.ndarray:
-    """(S, S, 3) uint8 colour of a frame over a white background."""
-    import numpy as np
-
-    return np.where(frame.mask[..., None], frame.color, 255).astype(np.uint8)
-
-
 def depth_scale(side: int) -> float:
     """uint16 steps per pixel of depth: depth spans at most 3 sides (camera at 2 sides)."""
     return 65535.0 / (3.0 * side)
@@ -149,7 +133,7 @@ def render(ctx: TaskContext, params: RenderParams, mesh: Path, rig: Path, animat
     import numpy as np
 
     from tasks import bpy_render
-    from tasks.frames import write_frame, write_index
+    from tasks.frames import on_white, write_frame, write_gif, write_index
 
     scene, _, cam, doc = build_scene(rig, mesh, animation, params.margin)
     side, size = doc["side"], canvas_side(doc["side"], params.margin)
@@ -167,4 +151,4 @@ def render(ctx: TaskContext, params: RenderParams, mesh: Path, rig: Path, animat
         previews.append(on_white(frame))
     write_index(ctx.out, count, size, fps, depth_scale=depth_scale(side), edges=params.edges, drawing_side=side,
                 camera={"azimuth": params.azimuth, "elevation": params.elevation, "orbit": params.orbit})
-    write_preview(ctx.out / "preview.gif", previews, fps, params.preview_size)
+    write_gif(ctx.out / "preview.gif", previews, fps, params.preview_size)

@@ -23,10 +23,9 @@ def masked_psnr_ssim(a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> dict[str
 
 
 def _rgb(path: Path) -> np.ndarray:
-    import cv2
+    from tasks.raster import read_rgba
 
-    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
-    return img[..., ::-1].copy()
+    return read_rgba(path, "style score input")[0]
 
 
 def rest_scores(prepared: Path, inpainted: Path, keyframe: Path, stylized: Path) -> dict[str, dict[str, float]]:
