@@ -32,13 +32,13 @@ class RawFrame:
 def setup(scene: Any, colour_ob: Any, pos_attribute: np.ndarray, size: int) -> Any:
     """Configure Workbench, the two view layers and the pos twin of `colour_ob`; return the camera."""
     import bpy
+    import numpy as np
 
     twin = colour_ob.copy()
     twin.data = colour_ob.data.copy()
     twin.name = "pos_twin"
     me = twin.data
     attr = me.color_attributes.new("pos", "FLOAT_COLOR", "POINT")
-    import numpy as np
     rgba = np.concatenate([np.asarray(pos_attribute, np.float32), np.zeros((len(me.vertices), 1), np.float32),
                            np.ones((len(me.vertices), 1), np.float32)], 1)
     attr.data.foreach_set("color", rgba.ravel())

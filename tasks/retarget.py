@@ -40,15 +40,14 @@ def pose_basis(world: np.ndarray, rest_rot: np.ndarray, parents: list[int]) -> n
     from scipy.spatial.transform import Rotation
 
     from tasks.kinematics import quat_to_matrix
+    from tasks.retarget_solve import continuous
 
     d = quat_to_matrix(world)  # (F, B, 3, 3)
     dp = np.stack([d[:, p] if p >= 0 else np.broadcast_to(np.eye(3), d[:, 0].shape) for p in parents], 1)
     rt = np.swapaxes(rest_rot, -1, -2)
     basis = rt[None] @ np.swapaxes(dp, -1, -2) @ d @ rest_rot[None]
     q = Rotation.from_matrix(basis.reshape(-1, 3, 3)).as_quat(scalar_first=True).reshape(basis.shape[:-2] + (4,))
-    # keep each bone's quaternions on one hemisphere so Blender's linear keys never flip through 180°
-    flip = np.cumsum(np.r_[np.zeros((1,) + q.shape[1:2]), (np.sum(q[1:] * q[:-1], -1) < 0)], axis=0) % 2
-    return np.where(flip[..., None] == 1, -q, q)
+    return continuous(q)  # one hemisphere per bone: Blender's linear keys never flip through 180°
 
 
 def measured_consistency(arm_ob, names: list[str], src_dirs: np.ndarray, mapped: np.ndarray) -> dict:

@@ -119,7 +119,7 @@ def slerp(q0: "np.ndarray", q1: "np.ndarray", w: "np.ndarray") -> "np.ndarray":
     return _unit(a * q0 + b * q1)
 
 
-def _continuous(q: "np.ndarray") -> "np.ndarray":
+def continuous(q: "np.ndarray") -> "np.ndarray":
     """Flip signs along axis 0 of (F, ..., 4) so consecutive quaternions agree (w >= 0 at frame 0)."""
     import numpy as np
 
@@ -269,7 +269,7 @@ def _bone_rotations(pts, wq, rest_pts, t0dir, heads_j, ends, parents):
         QA = quat_mul(Q, A)
         D[:, b] = quat_mul(quat_between(quat_rotate(QA, t0dir[b]), s), QA)
         dirs[:, b] = s
-    return _continuous(D), dirs
+    return continuous(D), dirs
 
 
 def _leg_length(lengths: Mapping[str, float], what: str) -> float:

@@ -194,11 +194,10 @@ def skin(verts, faces, bones, mesh_ob, arm_ob, method: str) -> tuple[np.ndarray,
         w, missed, used = biharmonic_weights(verts, faces, bones), len(verts), "biharmonic"
     else:
         w, report = auto_weights(mesh_ob, arm_ob, names)
-        missed = int((w.sum(1) <= 1e-6).sum())
-        used = "bone-heat"
+        empty = w.sum(1) <= 1e-6
+        missed, used = int(empty.sum()), "bone-heat"
         if missed:
-            fill = biharmonic_weights(verts, faces, bones)
-            w[w.sum(1) <= 1e-6] = fill[w.sum(1) <= 1e-6]
+            w[empty] = biharmonic_weights(verts, faces, bones)[empty]
             used = f"bone-heat, biharmonic for {missed} vertices" + (f" ({report})" if report else "")
     idx, wt = limit_influences(w)
     return idx, wt, used, missed
