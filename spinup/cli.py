@@ -15,7 +15,16 @@ from pathlib import Path
 from spinup.errors import SpinupError, UsageError
 
 
-def _parser() -> argparse.ArgumentParser:
+def _plugins(argv: list[str]) -> list:
+    """Entry points of group "spinup.commands" (commands a workflow package adds), unless a core command is asked."""
+    if any(a in COMMANDS for a in argv if not a.startswith("-")):
+        return []
+    from importlib.metadata import entry_points
+
+    return sorted(entry_points(group="spinup.commands"), key=lambda ep: ep.name)
+
+
+def _parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="spinup", description="One drawing + a motion -> a 3D animation in its own style.")
     p.add_argument("--store", type=Path, default=None, help="artifact store directory (default $SPINUP_STORE or ./.spinup)")
     p.add_argument("-v", "--verbose", action="store_true", help="show tracebacks and cache hits")
@@ -60,15 +69,8 @@ def _parser() -> argparse.ArgumentParser:
     x.add_argument("dest", type=Path, metavar="DIR")
     x.add_argument("targets", nargs="*", metavar="TARGET")
 
-    ev = sub.add_parser("eval", help="measure a stage (contour removal, geometry, motion retargeting)")
-    ev.add_argument("what", choices=["contour", "geometry", "motion", "style"])
-    ev.add_argument("--seeds", default=None, help="synthetic held-out seeds A:B (contour: 100000:100064, geometry: 100000:100008)")
-    ev.add_argument("--job", type=Path, default=None, help="real drawings (and motions) to score (default: the bundled demo job)")
-    ev.add_argument("--weights", type=Path, default=None, help="FFC weights (default: the shipped ones)")
-    ev.add_argument("--json", type=Path, default=None, metavar="FILE", help="also write the results as JSON")
-    ev.add_argument("--sheet", type=Path, default=None, metavar="PNG",
-                    help="motion: also render every clip from the front at 2 fps and write a contact sheet")
-    ev.add_argument("-j", "--jobs", type=int, default=2)
+    for ep in _plugins(sys.argv[1:] if argv is None else argv):
+        ep.load()(sub.add_parser)  # adds its subparser and sets `handler` on its arguments
 
     st = sub.add_parser("store", help="maintain the artifact store")
     ss = st.add_subparsers(dest="store_cmd", required=True, metavar="ACTION")
@@ -79,7 +81,8 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _store(args):
+def open_store(args):  # -> store.Store
+    """Open the store the command line names (--store, else $SPINUP_STORE, else ./.spinup)."""
     from store import Store
 
     return Store(args.store)
@@ -91,17 +94,15 @@ def cmd_make(args) -> int:
     from spinup.executors import make_executor
 
     t0 = time.perf_counter()
-    if args.device:
-        os.environ["SPINUP_DEVICE"] = args.device  # read by the workers (tasks.style_net.pick_device)
     loaded = runs.load(args.job, args.targets, args.until)
-    store = _store(args)
+    store = open_store(args)
     if args.dry_run:
         done = runs.dry_run(loaded, store)
         for o in done.values():
             print(event_line({"event": o.status, "task": o.node.task, "target": o.node.target, "key": o.key}))
     else:
         console = Console(quiet_cached=args.quiet_cached)
-        executor = make_executor(args.executor, args.jobs, args.scheduler)
+        executor = make_executor(args.executor, args.jobs, args.scheduler, args.device)
         try:
             done = runs.make(loaded, store, executor, console, keep_going=args.keep_going, pin=args.pin)
         finally:
@@ -124,7 +125,7 @@ def cmd_make(args) -> int:
 def cmd_explain(args) -> int:
     from spinup import runs
 
-    rows = runs.explain(runs.load(args.job, args.targets, args.until), _store(args))
+    rows = runs.explain(runs.load(args.job, args.targets, args.until), open_store(args))
     for node, state, reason in rows:
         print(f"{state:<10} {node.task:<22} {node.target:<20} {reason}")
     return 0
@@ -134,7 +135,7 @@ def cmd_status(args) -> int:
     from spinup import runs
 
     loaded = runs.load(args.job)
-    done = runs.dry_run(loaded, _store(args))
+    done = runs.dry_run(loaded, open_store(args))
     for name, wanted in loaded.graph.targets.items():
         ids = [n.id for n in loaded.graph.select([name])]
         ok = sum(done[i].status == "cached" for i in ids)
@@ -145,7 +146,7 @@ def cmd_status(args) -> int:
 def cmd_export(args) -> int:
     from spinup import runs
 
-    written, missing = runs.export(runs.load(args.job, args.targets), _store(args), args.dest)
+    written, missing = runs.export(runs.load(args.job, args.targets), open_store(args), args.dest)
     print(f"exported {len(written)} files to {args.dest}")
     for node in missing:
         print(f"not built: {node.task} ({node.target}); run spinup make first")
@@ -155,7 +156,7 @@ def cmd_export(args) -> int:
 def cmd_store(args) -> int:
     from store import maintenance
 
-    store = _store(args)
+    store = open_store(args)
     if not store.exists():
         raise UsageError(f"no store at {store.root}")
     if args.store_cmd == "verify":
@@ -181,40 +182,12 @@ def cmd_store(args) -> int:
     return 0
 
 
-def cmd_eval(args) -> int:
-    from spinup import evaluate
-    from spinup.console import Console
-    from spinup.executors import LocalExecutor
-
-    console, executor = Console(quiet_cached=True), LocalExecutor(args.jobs)
-    try:
-        if args.what == "contour":
-            doc = evaluate.contour(_store(args), executor, console, seeds=args.seeds or "100000:100064",
-                                   job=args.job, weights=args.weights)
-        elif args.what == "style":
-            doc = evaluate.style(_store(args), executor, console, job=args.job)
-        elif args.what == "motion":
-            doc = evaluate.motion(_store(args), executor, console, job=args.job, sheet=args.sheet)
-        else:
-            doc = evaluate.geometry(_store(args), executor, console, seeds=args.seeds or "100000:100008")
-    finally:
-        console.close()
-        executor.close()
-    tables = {"contour": evaluate.contour_table, "geometry": evaluate.geometry_table, "motion": evaluate.motion_table,
-              "style": evaluate.style_table}
-    print(tables[args.what](doc))
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(doc, indent=1, sort_keys=True))
-    return 0
-
-
-COMMANDS = {"make": cmd_make, "eval": cmd_eval, "explain": cmd_explain, "status": cmd_status, "export": cmd_export, "store": cmd_store}
+COMMANDS = {"make": cmd_make, "explain": cmd_explain, "status": cmd_status, "export": cmd_export, "store": cmd_store}
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; return the exit status."""
-    parser = _parser()
+    parser = _parser(argv)
     args, extra = parser.parse_known_args(argv)
     # Targets may follow options (`make JOB --report r.json char1`); argparse leaves them over.
     if extra and hasattr(args, "targets") and not any(x.startswith("-") for x in extra):
@@ -222,7 +195,7 @@ def main(argv: list[str] | None = None) -> int:
     elif extra:
         parser.error(f"unrecognized arguments: {' '.join(extra)}")
     try:
-        return COMMANDS[args.cmd](args)
+        return COMMANDS[args.cmd](args) if args.cmd in COMMANDS else args.handler(args)
     except SpinupError as e:
         if args.verbose:
             import traceback

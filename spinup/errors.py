@@ -8,16 +8,15 @@
     │   └── CorruptObjectError  an object whose bytes no longer match its digest
     └── TaskError               a task failed while running (names its log file)
 
-Library code raises these; only the CLI prints and exits.
+Library code raises these; only the CLI prints and exits. The root and the store's two live in
+`store.errors` (the bottom layer) and are re-exported here.
 """
 
 from __future__ import annotations
 
+from store.errors import CorruptObjectError, SpinupError, StoreError
 
-class SpinupError(Exception):
-    """Base of every error spinup raises on purpose."""
-
-    exit_code = 1
+__all__ = ["SpinupError", "UsageError", "JobError", "InputError", "StoreError", "CorruptObjectError", "TaskError"]
 
 
 class UsageError(SpinupError):
@@ -32,14 +31,6 @@ class JobError(SpinupError):
 
 class InputError(SpinupError):
     """User-supplied data (image, mask, joints, motion) is unreadable or inconsistent."""
-
-
-class StoreError(SpinupError):
-    """The artifact store is unusable for the requested operation."""
-
-
-class CorruptObjectError(StoreError):
-    """A stored object's bytes no longer hash to its name."""
 
 
 class TaskError(SpinupError):

@@ -2,6 +2,10 @@
 
 Both run ``spinup.worker.execute`` on a spec and hand back a ``concurrent.futures.Future`` of its
 result dict; workers publish straight into the shared store, so results never travel as bytes.
+
+Runtime settings travel with each spec (`spec["runtime"]`, environment variables the worker sets
+before the task runs) and are never part of a key: SPINUP_DEVICE (auto | cpu | cuda, where the
+networks run) and SPINUP_THREADS (CPU threads per task).
 """
 
 from __future__ import annotations
@@ -62,15 +66,30 @@ def _run_local(spec: dict[str, Any]) -> dict[str, Any]:
     return execute(spec, emit=_emit)
 
 
+def runtime_settings(device: str | None, threads: int | None) -> dict[str, str]:
+    """Return the runtime environment every task of this run gets (the user's own settings win)."""
+    import os
+
+    out = {k: os.environ[k] for k in ("SPINUP_DEVICE", "SPINUP_THREADS") if os.environ.get(k)}
+    if device:
+        out["SPINUP_DEVICE"] = device
+    if threads and "SPINUP_THREADS" not in out:
+        out["SPINUP_THREADS"] = str(threads)
+    return out
+
+
 class LocalExecutor:
     """Run specs in up to `jobs` worker processes on this machine (started on first use)."""
 
     name = "local"
 
-    def __init__(self, jobs: int = 1):
+    def __init__(self, jobs: int = 1, device: str | None = None):
         if jobs < 1:
             raise UsageError(f"-j {jobs}: expected at least 1 worker")
+        import os
+
         self.jobs = jobs
+        self.runtime = runtime_settings(device, max(1, (os.cpu_count() or 1) // jobs))
         self._pool: cf.ProcessPoolExecutor | None = None
         self._events = None
 
@@ -89,7 +108,7 @@ class LocalExecutor:
         return self._pool
 
     def submit(self, spec: dict[str, Any]) -> cf.Future:
-        return self._start().submit(_run_local, spec)
+        return self._start().submit(_run_local, {**spec, "runtime": self.runtime})
 
     def events(self) -> list[dict[str, Any]]:
         """Drain the progress events workers sent since the last call."""
@@ -112,7 +131,11 @@ class DaskExecutor:
 
     name = "dask"
 
-    def __init__(self, address: str | None = None, workers: int = 2):
+    def __init__(self, address: str | None = None, workers: int = 2, device: str | None = None):
+        import os
+
+        # A remote cluster's cores are unknown here: only the user's own SPINUP_THREADS travels there.
+        self.runtime = runtime_settings(device, None if address else max(1, (os.cpu_count() or 1) // workers))
         try:
             from distributed import Client, LocalCluster
         except ImportError:
@@ -130,7 +153,7 @@ class DaskExecutor:
         from spinup.worker import execute
 
         fut: cf.Future = cf.Future()
-        dfut = self.client.submit(execute, spec, pure=False, key=f"spinup-{spec['task']}-{spec['key']}")
+        dfut = self.client.submit(execute, {**spec, "runtime": self.runtime}, pure=False, key=f"spinup-{spec['task']}-{spec['key']}")
 
         def done(d) -> None:
             try:
@@ -151,12 +174,12 @@ class DaskExecutor:
             self._cluster.close()
 
 
-def make_executor(kind: str, jobs: int, scheduler: str | None):
+def make_executor(kind: str, jobs: int, scheduler: str | None, device: str | None = None):
     """Return the executor named on the command line."""
     if kind == "local":
         if scheduler:
             raise UsageError("--scheduler is only meaningful with --executor dask")
-        return LocalExecutor(jobs)
+        return LocalExecutor(jobs, device)
     if kind == "dask":
-        return DaskExecutor(scheduler, workers=jobs if jobs > 1 else 2)
+        return DaskExecutor(scheduler, workers=jobs if jobs > 1 else 2, device=device)
     raise UsageError(f"--executor {kind!r}: expected local or dask")

@@ -1,6 +1,6 @@
 """Job files: the TOML users edit — characters, motions, cameras, a preset, parameter overrides.
 
-    preset = "fast"
+    preset = "tiny"
     [[characters]]
     name = "char1"
     drawing = "char1/texture.png"     # paths are relative to the job file
@@ -28,7 +28,7 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from spinup.errors import JobError
-from spinup.task import Params, get_task
+from spinup.task import Params, get_task, register_catalog
 
 NAME = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
 RESERVED = {"motions"}
@@ -62,7 +62,7 @@ class Camera(_Strict):
 
 class Job(_Strict):
     workflow: str = Field("workflows.drawing_spinup", description="module whose build(job) wires the tasks")
-    preset: str = Field("default", description="named parameter set from workflows/presets.py")
+    preset: str = Field("default", description="named parameter set from the workflow's PRESETS")
     characters: list[Character] = Field(default_factory=list)
     motions: list[Motion] = Field(default_factory=list)
     cameras: list[Camera] = Field(default_factory=lambda: [Camera(name="front")])
@@ -83,12 +83,25 @@ class Job(_Strict):
 
     def params_for(self, task: str, *overrides: dict[str, dict[str, Any]]) -> Params:
         """Return `task`'s params: defaults <- preset <- job [params] <- each of `overrides`."""
-        from workflows.presets import PRESETS
-
         merged: dict[str, Any] = {}
-        for layer in (PRESETS[self.preset], self.params, *overrides):
+        for layer in (presets(self).get(self.preset, {}), self.params, *overrides):
             merged.update(layer.get(task, {}))
         return get_task(task).params(**merged)
+
+
+def workflow_module(job: Job):  # -> module
+    """Import the job's workflow and register its task catalog: a module with `build(job) -> Graph`,
+    `TASKS` (task name -> defining module) and optionally `PRESETS` (preset -> task -> fields)."""
+    import importlib
+
+    module = importlib.import_module(job.workflow)
+    register_catalog(getattr(module, "TASKS", {}))
+    return module
+
+
+def presets(job: Job) -> dict[str, dict[str, dict[str, Any]]]:
+    """Return the named parameter sets the job's workflow offers (at least "default")."""
+    return {"default": {}, **getattr(workflow_module(job), "PRESETS", {})}
 
 
 def _loc(loc: tuple[Any, ...]) -> str:
@@ -127,17 +140,12 @@ def load_job(path: Path | str) -> Job:
 
 
 def _check(job: Job, path: Path) -> Job:
-    import importlib
-
-    from workflows.presets import PRESETS
-
     try:
-        importlib.import_module(job.workflow)
+        workflow_module(job)
     except ImportError as e:
         raise JobError(f"{path}: key 'workflow': cannot import {job.workflow!r} ({e})") from None
-
-    if job.preset not in PRESETS:
-        raise JobError(f"{path}: key 'preset': unknown preset {job.preset!r}; expected one of {', '.join(PRESETS)}")
+    if job.preset not in presets(job):
+        raise JobError(f"{path}: key 'preset': unknown preset {job.preset!r}; expected one of {', '.join(presets(job))}")
     base = path.absolute().parent
     resolved: dict[str, Any] = {}
     for group in ("characters", "motions", "cameras"):
@@ -185,6 +193,4 @@ def _check_params(job: Job, path: Path) -> None:
 
 
 def _preset(job: Job, task: str) -> dict[str, Any]:
-    from workflows.presets import PRESETS
-
-    return PRESETS[job.preset].get(task, {})
+    return presets(job)[job.preset].get(task, {})

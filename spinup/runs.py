@@ -9,7 +9,7 @@ from typing import Any, Callable
 
 from spinup.errors import StoreError
 from spinup.graph import Graph, Node
-from spinup.job import Job, load_job
+from spinup.job import Job, load_job, workflow_module
 from spinup.scheduler import Outcome, Planner, Scheduler
 from store import Store, hash_bytes
 
@@ -35,7 +35,7 @@ def load(job_path: Path | str, targets: list[str] = (), until: str | None = None
     job = load_job(job_path)
     if overrides:
         job = job.model_copy(update=overrides)
-    graph = importlib.import_module(job.workflow).build(job)
+    graph = workflow_module(job).build(job)
     return Loaded(job, graph, graph.select(targets, until))
 
 
@@ -145,7 +145,7 @@ def _readable_copies(loaded: Loaded, node: Node, folder: Path, dest: Path) -> li
     import importlib
     import shutil
 
-    exports = getattr(importlib.import_module(loaded.job.workflow), "EXPORTS", {}).get(node.task, {})
+    exports = getattr(workflow_module(loaded.job), "EXPORTS", {}).get(node.task, {})
     out = []
     for rel, pattern in exports.items():
         if (folder / rel).is_file():

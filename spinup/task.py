@@ -30,6 +30,8 @@ from spinup.errors import SpinupError
 T = TypeVar("T")
 
 REGISTRY: dict[str, "TaskDef"] = {}
+# Task name -> module that defines it, as workflows hand it over (`register_catalog`); imported on first use.
+CATALOG: dict[str, str] = {}
 # Project packages whose source counts toward a task's code version when a task imports them.
 _HASHED_PACKAGES = ("tasks",)
 _IMPORT_RE = re.compile(r"^\s*(?:from\s+(\.+\w*|tasks(?:\.\w+)*)\s+import\s+([\w, ()]+)|import\s+(tasks\.\w+))", re.M)
@@ -90,13 +92,20 @@ def task(
     return wrap
 
 
+def register_catalog(catalog: dict[str, str]) -> None:
+    """Make the tasks of `catalog` (task name -> defining module) findable by name without importing them."""
+    for name, module in catalog.items():
+        if CATALOG.get(name, module) != module:
+            raise SpinupError(f"task {name!r} is catalogued in both {CATALOG[name]} and {module}; expected one module")
+        CATALOG[name] = module
+
+
 def get_task(name: str) -> TaskDef:
-    """Return the registered task called `name`, importing ``tasks.<name>`` if needed."""
-    if name not in REGISTRY:
-        try:
-            __import__(f"tasks.{name}")
-        except ModuleNotFoundError:
-            pass
+    """Return the task called `name`, importing its catalogued module on first use."""
+    if name not in REGISTRY and name in CATALOG:
+        import importlib
+
+        importlib.import_module(CATALOG[name])
     if name not in REGISTRY:
         raise SpinupError(f"unknown task {name!r}; known: {', '.join(sorted(REGISTRY)) or 'none'}")
     return REGISTRY[name]

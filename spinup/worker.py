@@ -125,6 +125,7 @@ def execute(spec: dict[str, Any], emit: Callable[[dict[str, Any]], None] | None 
 
 
 def _run(store: Store, spec: dict[str, Any], work: Path, out: Path, emit) -> None:
+    os.environ.update(spec.get("runtime", {}))  # settings that change no result (device, threads)
     importlib.import_module(spec["module"])
     tdef = get_task(spec["task"])
     params = tdef.params.model_validate(spec["params"])

@@ -33,7 +33,7 @@ class Store:
 
     def init(self) -> "Store":
         """Create the store's directories (idempotent)."""
-        from spinup.errors import StoreError
+        from store.errors import StoreError
 
         marker = self.root / "FORMAT"
         try:

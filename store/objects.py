@@ -21,7 +21,7 @@ from typing import Iterator, Mapping
 
 import xxhash
 
-from spinup.errors import CorruptObjectError, StoreError
+from store.errors import CorruptObjectError, StoreError
 
 CHUNK = 8 << 20
 SEALED_MTIME_NS = 1_000_000_000  # 1970-01-01T00:00:01Z: no ordinary write produces it

@@ -1,1 +1,41 @@
-"""Pipeline stages: one module per task, each a pure function of its inputs and params."""
+"""The pipeline's stages, one module per stage, in subpackages by paper section.
+
+    common/      array helpers every stage shares: images, frames, meshes, joints, scores, npz, weights
+    blender/     the only modules that import bpy (scene building, rendering, library preload)
+    image/       §3, §3.1   prepare, segmentation, joints, contour detection, inpainting
+    shape/       §3.2       coarse shape, front-view cutting, thinning, vertex colours
+    motion/      §3.3       BVH, kinematics, rigging, retargeting
+    render/      §3.4, §4.1 flat renders of the rest pose and of each clip (F, G_mask, G_pos, G_edge)
+    style/       §3.4       the two stylisation U-Nets, their training, inference and encoding
+    synth/       synthetic training data: procedural bipeds, sphere tracing, pen strokes
+    evaluation/  metrics and evaluation tasks; stages never import it
+
+Imports point one way: evaluation -> stages -> common/blender -> the engine (`spinup.task`).
+`STAGES` names every task and its module; workflows hand it to the engine, which imports a
+module only when one of its tasks is first needed.
+"""
+
+STAGES: dict[str, str] = {
+    "prepare": "tasks.image.prepare",
+    "contour_mask": "tasks.image.contour_mask",
+    "contour_mask_baseline": "tasks.image.contour_mask_baseline",
+    "inpaint": "tasks.image.inpaint",
+    "train_contour": "tasks.image.train_contour",
+    "coarse_shape": "tasks.shape.coarse_shape",
+    "cut": "tasks.shape.cut",
+    "thin": "tasks.shape.thin",
+    "colorize": "tasks.shape.colorize",
+    "read_motion": "tasks.motion.read_motion",
+    "rig": "tasks.motion.rig",
+    "retarget": "tasks.motion.retarget",
+    "keyframe": "tasks.render.keyframe",
+    "render": "tasks.render.render",
+    "train_texture": "tasks.style.train_texture",
+    "train_outline": "tasks.style.train_outline",
+    "stylize": "tasks.style.stylize",
+    "encode": "tasks.style.encode",
+    "synth_bipeds": "tasks.synth.synth_bipeds",
+    "eval_contour": "tasks.evaluation.eval_contour",
+    "eval_geometry": "tasks.evaluation.eval_geometry",
+    "score_contour_removal": "tasks.evaluation.score_contour_removal",
+}

@@ -18,6 +18,8 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
 from spinup.graph import Graph, Node
 from spinup.job import Job
+from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
+from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
 
 
 def parse_seeds(text: str) -> range:

@@ -25,6 +25,8 @@ from spinup.errors import JobError
 from spinup.graph import Graph, Node, Source
 from spinup.job import Character, Job, Motion
 from spinup.task import get_task
+from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
+from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
 
 # `spinup export` also copies these under readable names: DIR/animations/char1_dab_front.gif, ...
 EXPORTS = {"encode": {"animation.gif": "animations/{name}.gif", "animation.mp4": "animations/{name}.mp4",

@@ -10,8 +10,6 @@ from typing import Any
 PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     # The task defaults: the paper's working resolution (512²) and our measured stage settings.
     "default": {},
-    # Same stages, chosen for turnaround on a 2-core CPU; later stages add their fast settings here.
-    "fast": {},
     # The authors' settings where they differ from ours (kept for comparison runs): their U-Nets
     # (RIC everywhere in U_texture, 7 blocks, 7x7 outer convs, L1 + LSGAN + perceptual, ~10k steps;
     # hours per character on this CPU) and Canny-on-depth edges.

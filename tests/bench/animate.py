@@ -54,9 +54,9 @@ def build(job: Path, store: Path, chars: list[str]) -> dict:
 def render_timing(out: Path, char: Path, frames: int, margin: float) -> dict:
     """Render `frames` frames of the dab motion on one character; seconds per frame and set-up."""
     from spinup.task import TaskContext
-    from tasks.read_motion import ReadMotionParams, read_motion
-    from tasks.render import RenderParams, render
-    from tasks.retarget import RetargetParams, retarget
+    from tasks.motion.read_motion import ReadMotionParams, read_motion
+    from tasks.render.render import RenderParams, render
+    from tasks.motion.retarget import RetargetParams, retarget
 
     mo, anim, fr = out / "motion", out / "anim", out / f"frames-{margin}"
     for d in (mo, anim, fr):
@@ -85,9 +85,9 @@ def edge_scores(out: Path, char: Path) -> dict:
     import cv2
 
     from spinup.task import TaskContext
-    from tasks.frames import read_frame
-    from tasks.keyframe import keyframe
-    from tasks.render import EdgeParams
+    from tasks.common.frames import read_frame
+    from tasks.render.keyframe import keyframe
+    from tasks.render.render import EdgeParams
 
     from skimage.morphology import skeletonize
 

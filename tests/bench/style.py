@@ -3,11 +3,11 @@
     .venv/bin/python -m tests.bench.style            # full table (~30-40 min on 2 cores)
     .venv/bin/python -m tests.bench.style --quick    # smoke run (~3 min): two configs, few steps
 
-Stand-in keyframe pairs come from tasks.synth_bipeds: F = albedo (flat colours), G_mask = silhouette,
+Stand-in keyframe pairs come from tasks.synth.synth_bipeds: F = albedo (flat colours), G_mask = silhouette,
 G_pos = (x/R, 1 - y/R), G_edge = Canny (50/150) on 8-bit depth, texture target = clean.png (the sheet
 without strokes), drawing target = drawing.png, drawing mask = mask.png. synth_bipeds' views/ have no
 positional hint or contour-free image, so held-out quality is scored on held-out tiles of the
-keyframe (never touched by a training patch, see tasks.style_training.split_holdout), plus on the
+keyframe (never touched by a training patch, see tasks.style.style_training.split_holdout), plus on the
 keyframe rotated by 180° (a head-down frame: what RIC convs are for), over the whole mask.
 Run it with SPINUP_THREADS=1 on a shared machine (two 2-thread torch processes on 2 cores stall
 each other ~20-40×). Each config trains both stages (train_texture, train_outline) through the task functions; times are
@@ -30,9 +30,9 @@ def write_standin(seed: int, root: Path, resolution: int = R, rotate: int = 0) -
     import cv2
     import numpy as np
 
-    from tasks.frames import Frame, write_frame, write_index
-    from tasks.raster import read_gray, read_rgba, write_png
-    from tasks.synth_bipeds import SynthBipedsParams, synth_one
+    from tasks.common.frames import Frame, write_frame, write_index
+    from tasks.common.raster import read_gray, read_rgba, write_png
+    from tasks.synth.synth_bipeds import SynthBipedsParams, synth_one
 
     src = root / "synth"
     if not (src / "meta.json").is_file():
@@ -76,12 +76,13 @@ def run_config(name: str, tex_params, out_params, pair: dict, rotated: dict, wor
     """Train both stages with the given params, time inference, score held-out tiles and the rotated frame."""
     import numpy as np
 
-    from tasks.frames import read_frame
-    from tasks.raster import read_prepared, read_rgba
-    from tasks.style_training import load_weights, masked_scores, split_holdout
-    from tasks.stylize import stylize_frames
-    from tasks.train_outline import train_outline
-    from tasks.train_texture import train_texture
+    from tasks.common.frames import read_frame
+    from tasks.common.raster import read_prepared, read_rgba
+    from tasks.style.style_training import load_weights, split_holdout
+    from tasks.common.scores import masked_scores
+    from tasks.style.stylize import stylize_frames
+    from tasks.style.train_outline import train_outline
+    from tasks.style.train_texture import train_texture
 
     t0 = time.perf_counter()
     tdir, odir = work / name / "texture", work / name / "outline"
@@ -101,7 +102,7 @@ def run_config(name: str, tex_params, out_params, pair: dict, rotated: dict, wor
     drawing, dmask = read_prepared(pair["prepared"])
     region = frame.mask | dmask
     # the tiles held out by each stage (same rng stream as train_patches: seed → split first)
-    from tasks.style_training import patch_centres
+    from tasks.style.style_training import patch_centres
     held = {}
     for stage, p, m in (("texture", tex_params, frame.mask), ("outline", out_params, frame.mask | dmask)):
         if p.holdout > 0:
@@ -129,8 +130,8 @@ def run_config(name: str, tex_params, out_params, pair: dict, rotated: dict, wor
 
 
 def configs(quick: bool):
-    from tasks.train_outline import PAPER_OUTLINE, TrainOutlineParams
-    from tasks.train_texture import PAPER_TEXTURE, TrainTextureParams
+    from tasks.style.train_outline import PAPER_OUTLINE, TrainOutlineParams
+    from tasks.style.train_texture import PAPER_TEXTURE, TrainTextureParams
 
     def pair(**kw):
         return TrainTextureParams(**kw), TrainOutlineParams(**{k: v for k, v in kw.items() if k != "ric"})

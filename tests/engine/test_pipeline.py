@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 
 from conftest import EXAMPLES, spinup, statuses
-from tasks.frames import read_frame
-from tasks.raster import read_prepared, read_rgba
+from tasks.common.frames import read_frame
+from tasks.common.raster import read_prepared, read_rgba
 
 
 def masked_psnr(a, b, mask) -> float:

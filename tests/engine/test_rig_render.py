@@ -54,7 +54,7 @@ def test_skin_weights_cover_every_vertex_with_at_most_four_influences(built: Pat
 @pytest.mark.parametrize("fmt", ["glb", "fbx"])
 def test_rest_rig_reimports_with_the_same_bones_and_weights(built: Path, fmt: str):
     got = blender(
-        "import json, numpy as np; from pathlib import Path; from tasks.bpy_scene import import_rig\n"
+        "import json, numpy as np; from pathlib import Path; from tasks.blender.bpy_scene import import_rig\n"
         f"d = import_rig(Path({str(built / 'rig' / ('rig.' + fmt))!r}))\n"
         "print(json.dumps({'bones': d['bones'], 'w': d['weights'].tolist()}))")
     doc = json.loads((built / "rig" / "rig.json").read_text())
@@ -73,7 +73,7 @@ def test_rest_rig_reimports_with_the_same_bones_and_weights(built: Path, fmt: st
 def test_animated_export_carries_the_clip(built: Path, fmt: str):
     anim = np.load(built / "jj" / "retarget" / "animation.npz")
     got = blender(
-        "import json; from pathlib import Path; from tasks.bpy_scene import import_rig\n"
+        "import json; from pathlib import Path; from tasks.blender.bpy_scene import import_rig\n"
         f"d = import_rig(Path({str(built / 'jj' / 'retarget' / ('animated.' + fmt))!r}))\n"
         "print(json.dumps({'seconds': d['seconds'], 'bones': len(d['bones'])}))")
     clip = float(anim["times"][-1] - anim["times"][0])
@@ -87,8 +87,8 @@ def test_blender_evaluated_pose_matches_the_source_directions(built: Path):
 
 
 def test_keyframe_is_pixel_aligned_with_the_drawing(built: Path):
-    from tasks.frames import read_frame
-    from tasks.raster import read_prepared
+    from tasks.common.frames import read_frame
+    from tasks.common.raster import read_prepared
 
     assert json.loads((built / "keyframe" / "keyframe.json").read_text())["mask_iou"] >= 0.98
     f = read_frame(built / "keyframe", 0)
@@ -105,7 +105,7 @@ def test_keyframe_is_pixel_aligned_with_the_drawing(built: Path):
 
 
 def test_cameras_frame_the_clip_and_edges_follow_the_silhouette(built: Path):
-    from tasks.frames import read_frame, read_index
+    from tasks.common.frames import read_frame, read_index
 
     front, spin, side = (built / "jj" / c / "render" for c in ("front", "spin", "side"))
     for d in (front, spin, side):
@@ -127,6 +127,6 @@ def test_cameras_frame_the_clip_and_edges_follow_the_silhouette(built: Path):
 
 
 def test_bpy_imports_after_pymeshlab_in_one_process():
-    code = ("from tasks.shared_libraries import share_native_libraries; share_native_libraries()\n"
+    code = ("from tasks.blender.library_preload import share_native_libraries; share_native_libraries()\n"
             "import pymeshlab, bpy; print('{\"ok\": true}')")
     assert blender(code)["ok"]

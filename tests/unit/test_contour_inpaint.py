@@ -10,9 +10,9 @@ import pytest
 
 from spinup.errors import InputError
 from spinup.task import TaskContext
-from tasks.contour_mask_baseline import ContourMaskBaselineParams, contour_mask, contour_mask_baseline
-from tasks.inpaint import InpaintParams, inpaint, remove_contours
-from tasks.prepare import PrepareParams, prepare
+from tasks.image.contour_mask_baseline import ContourMaskBaselineParams, contour_mask, contour_mask_baseline
+from tasks.image.inpaint import InpaintParams, inpaint, remove_contours
+from tasks.image.prepare import PrepareParams, prepare
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 FILL = (230, 150, 50)  # orange, grey ~162

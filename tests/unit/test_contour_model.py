@@ -17,10 +17,10 @@ import torch
 
 from spinup.errors import InputError
 from spinup.task import TaskContext
-from tasks.contour_mask import ContourMaskParams, contour_mask, load_model, predict
-from tasks.contour_metrics import mask_scores, summarise
-from tasks.ffc_resnet import FORMAT, build
-from tasks.train_contour import TrainContourParams, train_contour
+from tasks.image.contour_mask import ContourMaskParams, contour_mask, load_model, predict
+from tasks.common.scores import mask_scores, summarise
+from tasks.image.ffc_resnet import FORMAT, build
+from tasks.image.train_contour import TrainContourParams, train_contour
 
 TINY = dict(width=8, blocks=1, downsamples=2, max_width=16)  # small enough for a CPU test
 
@@ -106,7 +106,7 @@ def test_spectral_branch_sees_the_far_corner(ratio: float, far: bool) -> None:
 
 
 def test_fused_inference_equals_eval_model() -> None:
-    from tasks.ffc_resnet import fuse_for_inference
+    from tasks.image.ffc_resnet import fuse_for_inference
 
     torch.manual_seed(0)
     model = build(**TINY)

@@ -43,7 +43,7 @@ def test_code_version_follows_source_and_pins():
     from spinup.task import source_closure
 
     closure = source_closure(tdef.module)
-    assert "tasks.inpaint" in closure and all(m.startswith("tasks") for m in closure)
+    assert "tasks.image.inpaint" in closure and all(m.startswith("tasks") for m in closure)
 
 
 def test_params_are_frozen_and_strict():

@@ -12,11 +12,11 @@ import yaml
 
 from spinup.errors import InputError
 from spinup.task import TaskContext
-from tasks.joint_estimate import estimate_joints
-from tasks.joints import JOINT_NAMES
-from tasks.prepare import PrepareParams, prepare, prepare_arrays
-from tasks.raster import read_mask, read_rgba
-from tasks.segment import segment_drawing
+from tasks.image.joint_estimate import estimate_joints
+from tasks.common.joints import JOINT_NAMES
+from tasks.image.prepare import PrepareParams, prepare, prepare_arrays
+from tasks.common.raster import read_mask, read_rgba
+from tasks.image.segment import segment_drawing
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 CHARS = [EXAMPLES / "characters" / f"char{i}" for i in range(1, 5)]

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from spinup.task import get_task
-from tasks.frames import Frame, write_frame, write_index
-from tasks.style_scores import flicker, masked_psnr_ssim
+from tasks.common.frames import Frame, write_frame, write_index
+from tasks.evaluation.style_scores import flicker
+from tasks.common.scores import masked_scores
 from workflows.presets import PRESETS
 
 
@@ -18,8 +19,8 @@ def test_every_preset_validates(preset):
 
 
 def test_paper_preset_is_the_authors_configuration():
-    from tasks.train_outline import PAPER_OUTLINE
-    from tasks.train_texture import PAPER_TEXTURE
+    from tasks.style.train_outline import PAPER_OUTLINE
+    from tasks.style.train_texture import PAPER_TEXTURE
 
     assert PRESETS["paper"]["train_texture"] == PAPER_TEXTURE and PRESETS["paper"]["train_outline"] == PAPER_OUTLINE
     assert PRESETS["paper"]["render"]["edges"] == "depth_canny"
@@ -52,14 +53,14 @@ def test_flicker_is_zero_for_a_steady_clip_and_measures_a_blinking_one(tmp_path)
     assert flicker(frames, styl)["stylized"] == pytest.approx(30.0)
 
 
-def test_masked_psnr_ssim():
+def test_masked_scores():
     rng = np.random.default_rng(0)
     a = rng.integers(0, 255, (40, 40, 3), dtype=np.uint8)
     m = np.zeros((40, 40), bool)
     m[10:30, 10:30] = True
-    same = masked_psnr_ssim(a, a, m)
+    same = masked_scores(a, a, m)
     assert same["psnr"] > 100 and same["ssim"] == pytest.approx(1.0)
     b = a.copy()
     b[~m] = 0  # changes outside the mask barely matter
-    worse = masked_psnr_ssim(np.clip(a.astype(int) + 20, 0, 255).astype(np.uint8), a, m)
-    assert masked_psnr_ssim(b, a, m)["psnr"] > 100 and worse["psnr"] < 25
+    worse = masked_scores(np.clip(a.astype(int) + 20, 0, 255).astype(np.uint8), a, m)
+    assert masked_scores(b, a, m)["psnr"] > 100 and worse["psnr"] < 25

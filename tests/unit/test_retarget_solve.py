@@ -1,4 +1,4 @@
-"""tasks.retarget_solve: direction-matching retargeting onto a synthetic 22-bone pixel rig."""
+"""tasks.motion.retarget_solve: direction-matching retargeting onto a synthetic 22-bone pixel rig."""
 
 from __future__ import annotations
 
@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from spinup.errors import InputError
-from tasks.bvh import parse_bvh
-from tasks.kinematics import forward_kinematics, quat_mul
-from tasks.read_motion import motion_arrays
-from tasks.retarget_solve import consistency, matrix_to_quat, pose_target, quat_between, resample, retarget
+from tasks.motion.bvh import parse_bvh
+from tasks.motion.kinematics import forward_kinematics, quat_mul
+from tasks.motion.read_motion import motion_arrays
+from tasks.motion.retarget_solve import consistency, matrix_to_quat, pose_target, quat_between, resample, retarget
 
 MOTIONS = Path(__file__).resolve().parents[2] / "examples" / "motions"
 SIDES = (("Left", 1.0), ("Right", -1.0))

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import tasks.bpy_scene
-from tasks.rig import BONES, RigParams, biharmonic_weights, bone_layout, lift_joints, limit_influences, skin
+import tasks.blender.bpy_scene
+from tasks.motion.rig import BONES, RigParams, biharmonic_weights, bone_layout, lift_joints, limit_influences, skin
 
 
 def capsule(n: int = 24, rings: int = 30, length: float = 200.0, radius: float = 20.0):
@@ -54,7 +54,7 @@ def test_bone_heat_failure_falls_back_for_the_unweighted_vertices(monkeypatch):
     v, f = capsule()
     heat = np.zeros((len(v), 2))
     heat[v[:, 1] < 100, 0] = 1.0  # bone heat "failed to find a solution" for the upper half
-    monkeypatch.setattr(tasks.bpy_scene, "auto_weights", lambda *a: (heat.copy(), "failed to find solution"))
+    monkeypatch.setattr(tasks.blender.bpy_scene, "auto_weights", lambda *a: (heat.copy(), "failed to find solution"))
     idx, wt, used, missed = skin(v, f, two_bones(), None, None, "bone-heat")
     assert missed == int((v[:, 1] >= 100).sum()) and "biharmonic" in used and "failed" in used
     assert np.allclose(wt.sum(1), 1) and (wt >= 0).all()

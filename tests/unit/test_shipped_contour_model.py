@@ -17,7 +17,7 @@ TOLERANCE = 0.02
 
 @pytest.fixture(scope="module")
 def heldout(tmp_path_factory) -> Path:
-    from tasks.synth_bipeds import SynthBipedsParams, synth_bipeds
+    from tasks.synth.synth_bipeds import SynthBipedsParams, synth_bipeds
 
     out = tmp_path_factory.mktemp("heldout")
     synth_bipeds(TaskContext(out=out), SynthBipedsParams(start=100000, count=6))
@@ -29,7 +29,7 @@ def test_shipped_weights_exist_and_are_small():
 
 
 def test_shipped_model_keeps_its_f1(heldout: Path):
-    from tasks.contour_metrics import evaluate
+    from tasks.evaluation.contour_metrics import evaluate
 
     result = evaluate(heldout, SHIPPED_WEIGHTS)
     for method, f1 in MEASURED_F1.items():

@@ -1,4 +1,4 @@
-"""tasks.skeleton_map: built-in tables, name similarity, bone ends, user mappings, errors."""
+"""tasks.motion.skeleton_map: built-in tables, name similarity, bone ends, user mappings, errors."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 
 from spinup.errors import InputError
-from tasks.bvh import parse_bvh
-from tasks.kinematics import rest_pose
-from tasks.skeleton_map import REQUIRED, TARGET_BONES, load_mapping, map_skeleton, source_ends
+from tasks.motion.bvh import parse_bvh
+from tasks.motion.kinematics import rest_pose
+from tasks.motion.skeleton_map import REQUIRED, TARGET_BONES, load_mapping, map_skeleton, source_ends
 
 MOTIONS = Path(__file__).resolve().parents[2] / "examples" / "motions"
 LR = (("Left", "L", "l"), ("Right", "R", "r"))

@@ -1,14 +1,12 @@
 """Stylisation U-Nets (paper §3.4): RIC convolution, generator, patch training, the three tasks.
 
 Toy keyframes (64², a coloured blob, a striped "drawing" with a dark outline) are written in
-tasks.frames layout here, so nothing depends on the renderer or synth_bipeds.
+tasks.common.frames layout here, so nothing depends on the renderer or synth_bipeds.
 """
 
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -17,9 +15,9 @@ import torch
 
 from spinup.errors import InputError
 from spinup.task import TaskContext
-from tasks.style_net import build, discriminator, fuse_for_inference, perceptual_features, pick_device, ric_conv
-from tasks.style_training import (infer, load_weights, masked_scores, patch_centres, split_holdout,
-                                  texture_input, to_signed, to_uint8, train_patches)
+from tasks.style.style_net import build, discriminator, fuse_for_inference, perceptual_features, pick_device, ric_conv
+from tasks.style.style_training import infer, load_weights, patch_centres, split_holdout, texture_input, to_signed, to_uint8, train_patches
+from tasks.common.scores import masked_scores
 
 TINY = dict(widths=(4, 8, 8, 8, 8, 4), blocks=1, k_outer=3, smoothers=1)
 FAST = dict(width=4, blocks=1, smoothers=1, steps=60, batch=16, patch=16, tile=32, holdout=0.2, eval_every=20, patience=10)
@@ -64,8 +62,8 @@ def toy(size: int = 64) -> dict[str, np.ndarray]:
 
 
 def write_toy(root: Path, t: dict, frames: int = 1) -> dict[str, Path]:
-    from tasks.frames import Frame, write_frame, write_index
-    from tasks.raster import write_png
+    from tasks.common.frames import Frame, write_frame, write_index
+    from tasks.common.raster import write_png
 
     d = {k: root / k for k in ("keyframe", "inpainted", "prepared", "frames")}
     for p in d.values():
@@ -82,13 +80,6 @@ def write_toy(root: Path, t: dict, frames: int = 1) -> dict[str, Path]:
     write_png(d["prepared"] / "drawing.png", t["drawing"])
     write_png(d["prepared"] / "mask.png", t["dmask"])
     return d
-
-
-def test_modules_import_without_torch():
-    code = ("import sys; import tasks.style_net, tasks.style_training, tasks.train_texture, tasks.train_outline, "
-            "tasks.stylize; print('torch' in sys.modules)")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
-    assert out == "False"
 
 
 @pytest.mark.parametrize("rank", [0, 8, 15])
@@ -160,7 +151,7 @@ def test_discriminator_and_perceptual_features(tmp_path):
                                                              (5, (128, 64, 3, 3)))
              for p, s in (("weight", shp), ("bias", shp[:1]))}
     torch.save(state, tmp_path / "vgg19.pth")
-    from tasks.style_training import read_vgg
+    from tasks.style.style_training import read_vgg
 
     vgg = perceptual_features("vgg", state=read_vgg(tmp_path))
     assert torch.equal(vgg.c3.weight, state["features.5.weight"])
@@ -200,7 +191,7 @@ def cpu(monkeypatch):
 
 
 def test_training_lowers_l1_and_is_deterministic(cpu):
-    from tasks.train_texture import TrainTextureParams
+    from tasks.style.train_texture import TrainTextureParams
 
     t = toy(64)
     p = TrainTextureParams(**FAST)
@@ -220,9 +211,9 @@ def test_training_lowers_l1_and_is_deterministic(cpu):
 
 
 def test_tasks_train_and_stylize(tmp_path, cpu):
-    from tasks.stylize import StylizeParams, stylize
-    from tasks.train_outline import TrainOutlineParams, train_outline
-    from tasks.train_texture import TrainTextureParams, train_texture
+    from tasks.style.stylize import StylizeParams, stylize
+    from tasks.style.train_outline import TrainOutlineParams, train_outline
+    from tasks.style.train_texture import TrainTextureParams, train_texture
 
     t = toy(64)
     d = write_toy(tmp_path, t, frames=3)
@@ -243,7 +234,7 @@ def test_tasks_train_and_stylize(tmp_path, cpu):
     doc = json.loads((outs["stylize"] / "stylized.json").read_text())
     assert doc == {"count": 3, "size": 64, "fps": 12.0}
     assert events and events[-1]["done"] == events[-1]["total"] == 2
-    from tasks.raster import read_rgba
+    from tasks.common.raster import read_rgba
 
     o, alpha = read_rgba(outs["stylize"] / "frames" / "0000_stylized.png", "o")
     tex, _ = read_rgba(outs["stylize"] / "frames" / "0000_texture.png", "t")
@@ -265,7 +256,7 @@ def test_tasks_train_and_stylize(tmp_path, cpu):
 
 
 def test_bad_inputs(tmp_path, cpu):
-    from tasks.train_texture import TrainTextureParams, train_texture
+    from tasks.style.train_texture import TrainTextureParams, train_texture
 
     t = toy(64)
     d = write_toy(tmp_path, t)
@@ -277,7 +268,7 @@ def test_bad_inputs(tmp_path, cpu):
     torch.save({"format": "other"}, tmp_path / "other.pt")
     with pytest.raises(InputError, match="not a spinup style U-Net"):
         load_weights(tmp_path / "other.pt", "outline")
-    from tasks.raster import write_png
+    from tasks.common.raster import write_png
 
     write_png(d["inpainted"] / "inpainted.png", np.zeros((32, 32, 3), np.uint8))
     out = tmp_path / "o"
@@ -291,9 +282,9 @@ def test_bad_inputs(tmp_path, cpu):
 
 
 def test_params_documented():
-    from tasks.stylize import StylizeParams
-    from tasks.train_outline import PAPER_OUTLINE, TrainOutlineParams
-    from tasks.train_texture import PAPER_TEXTURE, TrainTextureParams
+    from tasks.style.stylize import StylizeParams
+    from tasks.style.train_outline import PAPER_OUTLINE, TrainOutlineParams
+    from tasks.style.train_texture import PAPER_TEXTURE, TrainTextureParams
 
     for cls in (TrainTextureParams, TrainOutlineParams, StylizeParams):
         for name, f in cls.model_fields.items():

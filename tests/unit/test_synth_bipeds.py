@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from spinup.task import TaskContext
-from tasks.biped_model import primitives, sample_character
-from tasks.contour_strokes import contour_lines, draw_contour_strokes, sample_style, stroke_sheet
-from tasks.joints import JOINT_NAMES
-from tasks.sdf_render import render
-from tasks.synth_bipeds import SynthBipedsParams, draw_view, synth_bipeds
+from tasks.synth.biped_model import primitives, sample_character
+from tasks.synth.contour_strokes import contour_lines, draw_contour_strokes, sample_style, stroke_sheet
+from tasks.common.joints import JOINT_NAMES
+from tasks.synth.sdf_render import render
+from tasks.synth.synth_bipeds import SynthBipedsParams, draw_view, synth_bipeds
 
 FILES = ("drawing.png", "mask.png", "contour.png", "clean.png", "albedo.png", "silhouette.png", "edges.png",
          "interior.png", "depth.npy", "normal.png", "parts.png", "meta.json")

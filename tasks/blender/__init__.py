@@ -1,0 +1,1 @@
+"""The Blender boundary: the only modules that import bpy."""

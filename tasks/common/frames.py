@@ -1,0 +1,129 @@
+"""Read and write rendered frame sequences: the layout every render, stylize and encode stage shares.
+
+A frame directory (the output of `render`, or the `frames/` of a keyframe) holds, for frame i:
+
+    {i:04d}_color.png   RGBA uint8: unlit vertex colour F (sRGB), alpha = mask G_mask (0/255)
+    {i:04d}_pos.png     RGB uint16: positional hint G_pos = rest-pose (x / R, y / R) of the surface
+                        point (world frame of tasks.common.mesh_io, so y is up), B = 65535 inside the mask
+    {i:04d}_edge.png    grey uint8: edge map G_edge, 0/255
+    {i:04d}_depth.png   grey uint16: depth, 0 = background, larger = nearer the camera
+    frames.json         {"format": FRAMES_FORMAT, "count": N, "size": R, "fps": f, ...}
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from spinup.errors import InputError
+
+if TYPE_CHECKING:
+    import numpy as np
+
+FRAMES_FORMAT = "spinup.frames/1"
+_U16 = 65535
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One rendered frame: (R, R, 3) uint8 color, (R, R) bool mask, (R, R, 2) float32 pos in [0, 1],
+    (R, R) bool edge, (R, R) float32 depth (0 = background, larger = nearer; units of the render)."""
+
+    color: np.ndarray
+    mask: np.ndarray
+    pos: np.ndarray
+    edge: np.ndarray
+    depth: np.ndarray
+
+
+def frame_name(i: int, what: str) -> str:
+    """File name of frame i's `what` layer (color, pos, edge, depth)."""
+    return f"{i:04d}_{what}.png"
+
+
+def write_frame(out: Path, i: int, frame: Frame, depth_scale: float) -> None:
+    """Write frame i under `out`; depth is stored as round(depth * depth_scale) in uint16."""
+    import cv2
+    import numpy as np
+
+    out = Path(out)
+    m = frame.mask.astype(np.uint8) * 255
+    rgba = np.dstack([frame.color, m])
+    pos = np.zeros(frame.mask.shape + (3,), np.uint16)
+    pos[..., :2] = np.clip(np.rint(frame.pos * _U16), 0, _U16).astype(np.uint16)
+    pos[..., 2] = np.where(frame.mask, _U16, 0)
+    depth = np.clip(np.rint(frame.depth * depth_scale), 0, _U16).astype(np.uint16)
+    for what, img in (("color", cv2.cvtColor(rgba, cv2.COLOR_RGBA2BGRA)),
+                      ("pos", np.ascontiguousarray(pos[..., ::-1])),
+                      ("edge", frame.edge.astype(np.uint8) * 255), ("depth", depth)):
+        ok, buf = cv2.imencode(".png", np.ascontiguousarray(img), [cv2.IMWRITE_PNG_COMPRESSION, 1])
+        if not ok:
+            raise OSError(f"cannot encode frame {i} {what}")
+        (out / frame_name(i, what)).write_bytes(buf.tobytes())
+
+
+def _read(path: Path, flags: int) -> np.ndarray:
+    import cv2
+
+    img = cv2.imread(str(path), flags)
+    if img is None:
+        raise InputError(f"frames: cannot read {path.name}: missing or not a PNG, expected a frame written by render")
+    return img
+
+
+def read_frame(directory: Path, i: int, depth_scale: float | None = None) -> Frame:
+    """Read frame i from a frame directory; depth divided by depth_scale (frames.json's by default)."""
+    import cv2
+    import numpy as np
+
+    d = Path(directory)
+    if depth_scale is None:
+        depth_scale = float(read_index(d).get("depth_scale", 1.0))
+    bgra = _read(d / frame_name(i, "color"), cv2.IMREAD_UNCHANGED)
+    if bgra.ndim != 3 or bgra.shape[2] != 4:
+        raise InputError(f"frames: {frame_name(i, 'color')} has shape {bgra.shape}, expected RGBA")
+    pos = _read(d / frame_name(i, "pos"), cv2.IMREAD_UNCHANGED)[..., ::-1]
+    edge = _read(d / frame_name(i, "edge"), cv2.IMREAD_GRAYSCALE)
+    depth = _read(d / frame_name(i, "depth"), cv2.IMREAD_UNCHANGED)
+    return Frame(
+        color=np.ascontiguousarray(bgra[..., 2::-1]), mask=bgra[..., 3] > 127,
+        pos=(pos[..., :2].astype(np.float32) / _U16), edge=edge > 127,
+        depth=depth.astype(np.float32) / depth_scale,
+    )
+
+
+def write_index(out: Path, count: int, size: int, fps: float, **extra) -> None:
+    """Write frames.json for `count` frames of side `size` at `fps` frames per second."""
+    doc = {"format": FRAMES_FORMAT, "count": int(count), "size": int(size), "fps": float(fps), **extra}
+    (Path(out) / "frames.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+
+
+def read_index(directory: Path) -> dict:
+    """Read and check a frame directory's frames.json."""
+    path = Path(directory) / "frames.json"
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise InputError(f"frames: cannot read {path.name} ({exc.__class__.__name__}), expected a render output") from None
+    if doc.get("format") != FRAMES_FORMAT:
+        raise InputError(f"frames: frames.json format {doc.get('format')!r}, expected {FRAMES_FORMAT!r}")
+    return doc
+
+
+def on_white(frame: Frame) -> np.ndarray:
+    """(S, S, 3) uint8 colour of a frame over a white background."""
+    import numpy as np
+
+    return np.where(frame.mask[..., None], frame.color, 255).astype(np.uint8)
+
+
+def write_gif(path: Path, frames: list, fps: float, size: int | None = None) -> None:
+    """Write (H, W, 3) uint8 frames as a looping GIF (optionally resized to height `size`)."""
+    from PIL import Image
+
+    ims = [Image.fromarray(f) for f in frames]
+    if size:
+        ims = [im.resize((round(im.width * size / im.height), size), Image.LANCZOS) for im in ims]
+    ims[0].save(path, save_all=True, append_images=ims[1:], duration=max(20, round(1000 / fps)), loop=0)

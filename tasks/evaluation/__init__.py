@@ -1,0 +1,1 @@
+"""Metrics and evaluation tasks over the stages' outputs; no stage imports this package."""

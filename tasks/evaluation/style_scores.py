@@ -1,0 +1,71 @@
+"""Scores of the stylisation stage: masked PSNR/SSIM against the drawing and temporal flicker.
+
+Array-in/array-out functions used by `spinup eval style` (spinup.evaluate); no task of their own.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from tasks.common.scores import masked_scores
+
+if TYPE_CHECKING:
+    import numpy as np
+
+
+def _rgb(path: Path) -> np.ndarray:
+    from tasks.common.raster import read_rgba
+
+    return read_rgba(path, "style score input")[0]
+
+
+def rest_scores(prepared: Path, inpainted: Path, keyframe: Path, stylized: Path) -> dict[str, dict[str, float]]:
+    """Score the unstylised keyframe F, F with plain dark edges, the texture stage O' and the stylised O
+    against the drawing."""
+    from tasks.common.frames import read_frame
+    from tasks.common.raster import read_prepared
+
+    import cv2
+    import numpy as np
+
+    drawing, mask = read_prepared(prepared)
+    f = read_frame(keyframe, 0)
+    # baseline: the render with plain dark lines on its edge map (2 px wide)
+    lines = cv2.dilate(f.edge.astype(np.uint8), np.ones((2, 2), np.uint8)).astype(bool)
+    inked = np.where(lines[..., None], np.uint8(30), f.color)
+    return {"plain": masked_scores(f.color, drawing, mask),
+            "dark_edges": masked_scores(inked, drawing, mask),
+            "texture": masked_scores(_rgb(Path(stylized) / "frames" / "0000_texture.png"), drawing, mask),
+            "stylized": masked_scores(_rgb(Path(stylized) / "frames" / "0000_stylized.png"), drawing, mask),
+            "texture_vs_inpainted": masked_scores(_rgb(Path(stylized) / "frames" / "0000_texture.png"),
+                                                     _rgb(Path(inpainted) / "inpainted.png"), mask)}
+
+
+def flicker(frames: Path, stylized: Path, tol: float = 0.5) -> dict[str, float]:
+    """Mean colour change (8-bit levels) of matched surface points between consecutive frames.
+
+    A pixel of frame t+1 is matched to the pixel of frame t whose G_pos is nearest, if within `tol`
+    pixels of the rest pose; the same matches score the unstylised F (the render's own change)."""
+    import numpy as np
+    from scipy.spatial import cKDTree
+
+    from tasks.common.frames import read_frame, read_index
+
+    idx = read_index(frames)
+    n, side = idx["count"], float(idx.get("drawing_side", idx["size"]))
+    plain, styl = [], []
+    prev = None
+    for i in range(n):
+        f = read_frame(frames, i)
+        o = _rgb(Path(stylized) / "frames" / f"{i:04d}_stylized.png")
+        cur = (f.pos[f.mask] * side, f.color[f.mask].astype(np.float64), o[f.mask].astype(np.float64))
+        if prev is not None and len(prev[0]) and len(cur[0]):
+            d, j = cKDTree(prev[0]).query(cur[0], distance_upper_bound=tol)
+            ok = np.isfinite(d)
+            if ok.any():
+                plain.append(np.abs(cur[1][ok] - prev[1][j[ok]]).mean())
+                styl.append(np.abs(cur[2][ok] - prev[2][j[ok]]).mean())
+        prev = cur
+    return {"plain": float(np.mean(plain)) if plain else float("nan"),
+            "stylized": float(np.mean(styl)) if styl else float("nan"), "pairs": len(plain)}

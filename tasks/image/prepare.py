@@ -1,0 +1,159 @@
+"""Prepare a drawing: foreground mask, square crop at a fixed resolution, 16 joints (paper §3).
+
+Follows Smith et al.'s preprocessing (AnimatedDrawings), which DrawingSpinUp reuses: the mask comes
+from the drawing's alpha, a given mask file, or classical segmentation of a photo of the paper;
+the joints from a char_cfg.yaml, or are estimated from the mask's skeleton.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from spinup.errors import InputError
+from spinup.task import Field, Params, TaskContext, task
+from tasks.common.joints import PARENTS, draw_skeleton, joints_array, joints_dict, read_joints
+from tasks.common.raster import (
+    SquareCrop,
+    composite_over_white,
+    cut_square,
+    draw_outline,
+    mask_box,
+    read_mask,
+    read_rgba,
+    resize_color,
+    resize_mask,
+    square_crop,
+    write_png,
+)
+
+if TYPE_CHECKING:
+    import numpy as np
+
+
+class PrepareParams(Params):
+    """Crop and segmentation settings; the seg_* defaults give IoU >= 0.994 on examples/characters."""
+
+    resolution: int = Field(512, ge=64, le=4096, description="side of the square output image, pixels")
+    margin: float = Field(
+        0.05, ge=0.0, le=1.0, description="padding around the character's bounding box, fraction of its longer side"
+    )
+    seg_work_size: int = Field(
+        1000, ge=128, le=8192, description="long side a photo is shrunk to before automatic segmentation, pixels"
+    )
+    seg_block: int = Field(
+        51, ge=3, le=1001, description="adaptive-threshold window of segmentation, pixels at the working size"
+    )
+    seg_offset: float = Field(
+        8.0, ge=0.0, le=128.0, description="how much darker than its surroundings ink is, 8-bit levels (darkest channel)"
+    )
+    seg_close: int = Field(2, ge=0, le=20, description="3x3 closing iterations that join broken strokes, count")
+    seg_dilate: int = Field(2, ge=0, le=20, description="3x3 dilation iterations covering strokes' soft edge, count")
+
+
+@dataclass(frozen=True)
+class Prepared:
+    """The prepared drawing: (R, R, 3) uint8 RGB, (R, R) bool mask, (16, 2) joints and the crop."""
+
+    drawing: np.ndarray
+    mask: np.ndarray
+    joints: np.ndarray
+    estimated: bool
+    crop: SquareCrop
+
+
+def choose_mask(
+    rgb: np.ndarray, alpha: np.ndarray | None, given: np.ndarray | None, params: PrepareParams
+) -> tuple[np.ndarray, str]:
+    """Pick the (H, W) bool foreground and name its source: a given mask, else translucent alpha, else
+    segmentation of the (H, W, 3) photo."""
+    from tasks.image.segment import segment_drawing
+
+    if given is not None:
+        return given, "mask"
+    if alpha is not None and alpha.min() < 255:
+        return alpha > 127, "alpha"
+    p = params
+    return segment_drawing(rgb, p.seg_work_size, p.seg_block, p.seg_offset, p.seg_close, p.seg_dilate), "segmentation"
+
+
+def crop_box(mask: np.ndarray, joints: np.ndarray | None) -> tuple[int, int, int, int]:
+    """Box (x0, y0, x1, y1 exclusive) around the mask and any given (16, 2) joints."""
+    import numpy as np
+
+    x0, y0, x1, y1 = mask_box(mask)
+    if joints is not None:
+        lo, hi = np.floor(joints.min(0)).astype(int), np.ceil(joints.max(0)).astype(int) + 1
+        x0, y0, x1, y1 = min(x0, lo[0]), min(y0, lo[1]), max(x1, hi[0]), max(y1, hi[1])
+    return x0, y0, x1, y1
+
+
+def prepare_arrays(
+    rgb: np.ndarray, mask: np.ndarray, joints: np.ndarray | None, resolution: int, margin: float
+) -> Prepared:
+    """Crop (H, W, 3) `rgb` and (H, W) bool `mask` to a padded square; map or estimate (16, 2) joints."""
+    from tasks.image.joint_estimate import estimate_joints
+
+    crop = square_crop(crop_box(mask, joints), margin, resolution)
+    drawing = resize_color(cut_square(rgb, crop, 255), resolution)
+    small = resize_mask(cut_square(mask, crop, False), (resolution, resolution))
+    if not small.any():
+        raise InputError(
+            f"mask: the foreground vanishes at {resolution}x{resolution}; expected a character wider than one pixel"
+        )
+    if joints is not None:
+        return Prepared(drawing, small, crop.apply(joints), False, crop)
+    return Prepared(drawing, small, estimate_joints(small), True, crop)
+
+
+def overlay(drawing: np.ndarray, mask: np.ndarray, joints: np.ndarray) -> np.ndarray:
+    """Draw the mask outline and the skeleton on a copy of the (R, R, 3) prepared drawing."""
+    return draw_skeleton(draw_outline(drawing, mask, (255, 170, 0), 2), joints, max(2, drawing.shape[0] // 128))
+
+
+def joints_document(prep: Prepared, source_size: tuple[int, int], mask_source: str) -> dict:
+    """Build the joints.json document of a prepared drawing."""
+    ox, oy = prep.crop.offset
+    return {
+        "joints": joints_dict(prep.joints),
+        "parents": dict(PARENTS),
+        "estimated": prep.estimated,
+        "transform": {"scale": round(prep.crop.scale, 12), "offset": [round(ox, 9), round(oy, 9)]},
+        "size": [prep.drawing.shape[1], prep.drawing.shape[0]],
+        "source_size": list(source_size),
+        "mask_source": mask_source,
+    }
+
+
+@task(
+    params=PrepareParams,
+    inputs=("drawing",),
+    optional=("mask", "joints"),
+    outputs=("drawing.png", "mask.png", "joints.json", "overlay.png"),
+    libraries=("numpy", "opencv-contrib-python-headless", "scikit-image", "pillow"),
+)
+def prepare(
+    ctx: TaskContext, params: PrepareParams, drawing: Path, mask: Path | None = None, joints: Path | None = None
+) -> None:
+    """Write the square drawing, its 0/255 mask, its joints and an overlay into ctx.out."""
+    rgb, alpha = read_rgba(drawing, "drawing")
+    h, w = rgb.shape[:2]
+    given = read_mask(mask, "mask", (w, h)) if mask is not None else None
+    xy = joints_array(read_joints(joints, (w, h), "joints")) if joints is not None else None
+    fg, source = choose_mask(rgb, alpha, given, params)
+    if not fg.any():
+        raise InputError(
+            f"drawing: automatic segmentation found no character in the {w}x{h} image; "
+            "expected dark strokes on lighter paper, or pass a mask"
+        )
+    if alpha is not None and alpha.min() < 255:
+        rgb = composite_over_white(rgb, alpha)
+    prep = prepare_arrays(rgb, fg, xy, params.resolution, params.margin)
+    write_png(ctx.out / "drawing.png", prep.drawing)
+    write_png(ctx.out / "mask.png", prep.mask)
+    doc = joints_document(prep, (w, h), source)
+    (ctx.out / "joints.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    write_png(ctx.out / "overlay.png", overlay(prep.drawing, prep.mask, prep.joints))
+

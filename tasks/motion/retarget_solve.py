@@ -1,0 +1,423 @@
+"""Retarget a BVH motion (motion.npz arrays) onto the 22-bone target rig (rig.json), numpy only.
+
+Each target bone is made to point where its source bone points in world space (DESIGN.md,
+"Retargeting: match directions"), after one fixed rotation M taking the source's up axis to +y and
+its facing to +z (the character faces the viewer, its left at +x). Per output frame t and bone b:
+
+    D_b(t) = R_min(Q s0 -> s(t)) · Q(t) · A_b        (world delta rotation, rest -> posed, about the head)
+
+s0 / s(t): the source bone's rest / posed direction (aligned by M); Q(t): the source head joint's
+world rotation relative to rest (M Q M^T); A_b: the minimal rotation from the target rest direction
+t0 to s0 (twist thus comes from the source). Unmapped optional bones follow their parent: D_b = D_parent.
+
+Quaternions are (w, x, y, z); target units are pixels, source units file units.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Mapping
+
+from spinup.errors import InputError
+from tasks.motion.kinematics import end_site_positions, forward_kinematics, quat_mul, quat_rotate, rest_pose
+from tasks.motion.skeleton_map import REQUIRED, map_skeleton, source_ends
+
+if TYPE_CHECKING:  # pragma: no cover
+    import numpy as np
+
+_FEET = ("LeftFoot", "LeftToeBase", "RightFoot", "RightToeBase")
+_GROUPS = (("arms", ("Shoulder", "Arm", "Hand")), ("legs", ("UpLeg", "Leg", "Foot", "Toe")),
+           ("head", ("Head",)), ("spine", ("Hips", "Spine", "Neck")))
+
+
+@dataclass(frozen=True)
+class Retargeted:
+    """A retargeted clip. B target bones in rig order, F output frames.
+
+    bones (B,) names; times (F,) s; rotations (F, B, 4) world delta rotations D (w, x, y, z);
+    hips (F, 3) posed Hips head, px; src_dirs (F, B, 3) aligned unit source directions (NaN where
+    unmapped); mapped (B,) bool; heads / tails (F, B, 3) posed target bones, px; scale px per source
+    unit; mapping {target bone: source joint}; table: which mapping table was used; axes (3, 3) M;
+    consistency: see ``consistency``.
+    """
+
+    bones: tuple[str, ...]
+    times: "np.ndarray"
+    rotations: "np.ndarray"
+    hips: "np.ndarray"
+    src_dirs: "np.ndarray"
+    mapped: "np.ndarray"
+    heads: "np.ndarray"
+    tails: "np.ndarray"
+    scale: float
+    mapping: dict
+    table: str
+    axes: "np.ndarray"
+    consistency: dict
+    fps: float
+
+
+# ----------------------------------------------------------------------------- small rotation helpers
+
+
+def _unit(v: "np.ndarray") -> "np.ndarray":
+    import numpy as np
+
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.where(n > 0, n, 1.0)
+
+
+def quat_between(a: "np.ndarray", b: "np.ndarray") -> "np.ndarray":
+    """Minimal rotations (..., 4) taking directions a (..., 3) to b (..., 3); 180° turns pick a perpendicular axis."""
+    import numpy as np
+
+    a, b = np.broadcast_arrays(_unit(np.asarray(a, float)), _unit(np.asarray(b, float)))
+    q = np.concatenate([1.0 + np.sum(a * b, axis=-1, keepdims=True), np.cross(a, b)], axis=-1)
+    anti = np.linalg.norm(q, axis=-1) < 1e-9
+    if np.any(anti):
+        aa = a[anti]
+        perp = np.cross(aa, np.where(np.abs(aa[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]]))
+        q[anti] = np.concatenate([np.zeros((len(aa), 1)), perp], axis=-1)
+    return _unit(q)
+
+
+def matrix_to_quat(m: "np.ndarray") -> "np.ndarray":
+    """(3, 3) rotation matrix -> (4,) w-first unit quaternion (Shepperd's method: divide by the largest term)."""
+    import numpy as np
+
+    m = np.asarray(m, float)
+    c = [1 + m[0, 0] + m[1, 1] + m[2, 2], 1 + m[0, 0] - m[1, 1] - m[2, 2],
+         1 - m[0, 0] + m[1, 1] - m[2, 2], 1 - m[0, 0] - m[1, 1] + m[2, 2]]
+    k = int(np.argmax(c))
+    r = np.sqrt(c[k]) / 2
+    f = 1 / (4 * r)
+    d = (m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1])  # 4 w x, 4 w y, 4 w z
+    s = (m[0, 1] + m[1, 0], m[0, 2] + m[2, 0], m[1, 2] + m[2, 1])  # 4 x y, 4 x z, 4 y z
+    q = [(r, d[0] * f, d[1] * f, d[2] * f), (d[0] * f, r, s[0] * f, s[1] * f),
+         (d[1] * f, s[0] * f, r, s[2] * f), (d[2] * f, s[1] * f, s[2] * f, r)][k]
+    q = np.array(q)
+    return _unit(q if q[0] >= 0 else -q)
+
+
+def _conj(q: "np.ndarray") -> "np.ndarray":
+    return q * [1.0, -1.0, -1.0, -1.0]
+
+
+def slerp(q0: "np.ndarray", q1: "np.ndarray", w: "np.ndarray") -> "np.ndarray":
+    """Spherical interpolation of (..., 4) quaternions with weights w (...,) in [0, 1]."""
+    import numpy as np
+
+    w = np.asarray(w, float)[..., None]
+    dot = np.sum(q0 * q1, axis=-1, keepdims=True)
+    q1 = np.where(dot < 0, -q1, q1)
+    dot = np.clip(np.abs(dot), 0.0, 1.0)
+    theta = np.arccos(dot)
+    sin = np.sin(theta)
+    small = sin < 1e-6
+    a = np.where(small, 1.0 - w, np.sin((1.0 - w) * theta) / np.where(small, 1.0, sin))
+    b = np.where(small, w, np.sin(w * theta) / np.where(small, 1.0, sin))
+    return _unit(a * q0 + b * q1)
+
+
+def continuous(q: "np.ndarray") -> "np.ndarray":
+    """Flip signs along axis 0 of (F, ..., 4) so consecutive quaternions agree (w >= 0 at frame 0)."""
+    import numpy as np
+
+    q = np.where(q[:1, ..., :1] < 0, -q, q) if len(q) else q
+    if len(q) > 1:
+        flips = np.cumprod(np.where(np.sum(q[1:] * q[:-1], axis=-1) < 0, -1.0, 1.0), axis=0)
+        q = np.concatenate([q[:1], q[1:] * flips[..., None]])
+    return q
+
+
+# ----------------------------------------------------------------------------- source side
+
+
+def align_axes(rest: "np.ndarray", hips: int, head: int, left: int, right: int,
+               up: "np.ndarray | None" = None) -> "np.ndarray":
+    """Rotation M (3, 3) taking the source's left to +x, up to +y, facing to +z.
+
+    rest: (J, 3) rest joint positions; hips / head / left / right: joint indices (left / right: the
+    up-legs or shoulders). up: (3,) the source up vector (default: the axis, with sign, along which
+    the head is farthest from the hips, as tasks.motion.bvh.guess_up_axis picks it).
+    """
+    import numpy as np
+
+    rest = np.asarray(rest, float)
+    if up is None:
+        d = rest[head] - rest[hips]
+        k = int(np.argmax(np.abs(d)))
+        up = np.eye(3)[k] * (1.0 if d[k] >= 0 else -1.0)
+    up = _unit(np.asarray(up, float))
+    lr = rest[left] - rest[right]
+    lr = lr - np.dot(lr, up) * up
+    if np.linalg.norm(lr) < 1e-9:
+        raise InputError("retarget: the source's left and right joints coincide across its up axis; cannot tell its facing")
+    lr = _unit(lr)
+    return np.stack([lr, up, np.cross(lr, up)])
+
+
+def resample(motion: Mapping, fps: float, start_s: float = 0.0, end_s: float | None = None):
+    """Sample the motion at fps over [start_s, end_s]: times (F,), rotations (F, J, 4), translations (F, J, 3).
+
+    Local rotations are slerped, translations lerped between the two nearest source frames; time 0
+    is the first frame of motion.npz, end_s defaults to its last frame.
+    """
+    import numpy as np
+
+    rot = np.asarray(motion["rotations"], float)
+    trans = np.asarray(motion["translations"], float)
+    dt = float(np.asarray(motion["frame_time"]))
+    n = rot.shape[0]
+    last = (n - 1) * dt
+    end = last if end_s is None else float(end_s)
+    if not (fps > 0 and np.isfinite(fps)):
+        raise InputError(f"retarget: fps {fps} is not a positive number")
+    if n == 0 or not (0 <= start_s <= end <= last + 1e-9):
+        raise InputError(f"retarget: time range {start_s}..{end} s does not fit the motion's 0..{last:.6g} s "
+                         f"({n} frames at {1 / dt:.6g} fps)")
+    count = int(np.floor((end - start_s) * fps + 1e-6)) + 1
+    times = start_s + np.arange(count) / fps
+    u = np.clip(times / dt, 0, n - 1)
+    u = np.where(np.abs(u - np.round(u)) < 1e-6, np.round(u), u)  # shared frames land exactly
+    i0 = np.minimum(np.floor(u).astype(int), max(n - 2, 0))
+    i1 = np.minimum(i0 + 1, n - 1)
+    w = u - i0
+    r = slerp(rot[i0], rot[i1], np.broadcast_to(w[:, None], (count, rot.shape[1])))
+    t = trans[i0] * (1 - w)[:, None, None] + trans[i1] * w[:, None, None]
+    return times, r, t
+
+
+def _source_pose(motion: Mapping, rot: "np.ndarray", trans: "np.ndarray", M: "np.ndarray"):
+    """Aligned world points (F, J+E, 3) (joints then End Sites) and joint rotations (F, J, 4) for local poses."""
+    import numpy as np
+
+    pos, wrot = forward_kinematics(motion["parents"], rot, trans)
+    ends = end_site_positions(pos, wrot, motion["end_parents"], motion["end_offsets"])
+    qm = matrix_to_quat(M)
+    pts = np.concatenate([pos, ends], axis=1) @ M.T
+    return pts, quat_mul(quat_mul(qm, wrot), _conj(qm))
+
+
+# ----------------------------------------------------------------------------- target side
+
+
+def rig_arrays(rig: Mapping):
+    """Bone names (B,), parent index (B,) (-1 for a root), rest heads and tails (B, 3) of a rig.json."""
+    import numpy as np
+
+    bones = rig.get("bones") if isinstance(rig, Mapping) else None
+    if not bones:
+        raise InputError("retarget: rig has no bones, expected rig.json with a 'bones' list")
+    names = tuple(str(b["name"]) for b in bones)
+    index = {n: i for i, n in enumerate(names)}
+    parents = []
+    for i, b in enumerate(bones):
+        p = b.get("parent")
+        if p is not None and index.get(p, i) >= i:
+            raise InputError(f"retarget: rig bone {b['name']!r} has parent {p!r}, which is not listed before it")
+        parents.append(-1 if p is None else index[p])
+    heads = np.array([b["head"] for b in bones], float).reshape(-1, 3)
+    tails = np.array([b["tail"] for b in bones], float).reshape(-1, 3)
+    return names, np.array(parents), heads, tails
+
+
+def pose_target(rig: Mapping, D: "np.ndarray", hips: "np.ndarray") -> tuple["np.ndarray", "np.ndarray"]:
+    """Posed heads and tails (F, B, 3) of the rig for world delta rotations D (F, B, 4) and root heads hips (F, 3).
+
+    A bone's head is its parent's posed transform applied to its rest head
+    (D_parent (h - h_parent) + h_parent_posed); tail = head + D_b (tail_rest - head_rest).
+    """
+    import numpy as np
+
+    _, parents, h0, t0 = rig_arrays(rig)
+    D = np.asarray(D, float)
+    F, B = D.shape[:2]
+    heads = np.empty((F, B, 3))
+    root = int(np.flatnonzero(parents < 0)[0])
+    for b, p in enumerate(parents):
+        if p < 0:  # other roots keep their rest offset from the first
+            heads[:, b] = np.asarray(hips, float) + (h0[b] - h0[root])
+        else:
+            heads[:, b] = heads[:, p] + quat_rotate(D[:, p], h0[b] - h0[p])
+    tails = heads + quat_rotate(D, (t0 - h0)[None])
+    return heads, tails
+
+
+def _bone_rotations(pts, wq, rest_pts, t0dir, heads_j, ends, parents):
+    """World deltas D (F, B, 4) and source directions (F, B, 3) (NaN if unmapped) for every target bone."""
+    import numpy as np
+
+    F, B = pts.shape[0], len(parents)
+    D = np.zeros((F, B, 4))
+    dirs = np.full((F, B, 3), np.nan)
+    for b in range(B):
+        h = heads_j[b]
+        if h < 0:
+            D[:, b] = D[:, parents[b]] if parents[b] >= 0 else [1.0, 0.0, 0.0, 0.0]
+            continue
+        Q = wq[:, h]
+        e = ends[b]
+        # The root carries the pelvis orientation: its "bone" (hips to spine) has no meaningful direction
+        # in BVH skeletons (FAIR's leans 34 degrees), and matching it would tilt the drawing's pelvis.
+        if e < 0 or parents[b] < 0:
+            D[:, b], dirs[:, b] = Q, quat_rotate(Q, t0dir[b])
+            continue
+        s0 = _unit(rest_pts[e] - rest_pts[h])
+        s = _unit(pts[:, e] - pts[:, h])
+        A = quat_between(t0dir[b], s0)
+        QA = quat_mul(Q, A)
+        D[:, b] = quat_mul(quat_between(quat_rotate(QA, t0dir[b]), s), QA)
+        dirs[:, b] = s
+    return continuous(D), dirs
+
+
+def _leg_length(lengths: Mapping[str, float], what: str) -> float:
+    sides = [lengths[f"{s}UpLeg"] + lengths[f"{s}Leg"] for s in ("Left", "Right")
+             if f"{s}UpLeg" in lengths and f"{s}Leg" in lengths]
+    if not sides or min(sides) <= 0:
+        raise InputError(f"retarget: the {what} has no measurable legs (UpLeg + Leg), cannot scale the root motion")
+    return sum(sides) / len(sides)
+
+
+# ----------------------------------------------------------------------------- consistency
+
+
+def consistency(src_dirs: "np.ndarray", heads: "np.ndarray", tails: "np.ndarray", mapped: "np.ndarray",
+                bones: tuple[str, ...]) -> dict:
+    """Angles (degrees) between source directions and posed target bones: mean/max per bone, group, overall.
+
+    src_dirs / heads / tails: (F, B, 3); mapped: (B,) bool, bones compared; bones: (B,) names.
+    Groups: arms (shoulders, arms, forearms, hands), legs (up-legs, legs, feet, toes), spine (hips,
+    spine*, neck), head. Returns a JSON-able dict {"bones": {name: {mean, max}}, "groups": {...},
+    "overall": {...}, "frames": F, "units": "degrees"}; a group with no mapped bone has null values.
+    """
+    import numpy as np
+
+    a = _unit(np.asarray(src_dirs, float))
+    b = _unit(np.asarray(tails, float) - np.asarray(heads, float))
+    ang = np.degrees(np.arccos(np.clip(np.sum(a * b, axis=-1), -1.0, 1.0)))  # (F, B)
+    mapped = np.asarray(mapped, bool)
+
+    def stats(cols: list[int]) -> dict:
+        if not cols or ang.shape[0] == 0:
+            return {"mean": None, "max": None, "bones": len(cols)}
+        v = ang[:, cols]
+        return {"mean": float(v.mean()), "max": float(v.max()), "bones": len(cols)}
+
+    def group(name: str) -> str:
+        return next(g for g, words in _GROUPS if any(w in name for w in words) or g == "spine")
+
+    cols = [i for i in range(len(bones)) if mapped[i]]
+    return {
+        "units": "degrees",
+        "frames": int(ang.shape[0]),
+        "bones": {bones[i]: stats([i]) for i in cols},
+        "groups": {g: stats([i for i in cols if group(bones[i]) == g]) for g, _ in _GROUPS},
+        "overall": stats(cols),
+    }
+
+
+# ----------------------------------------------------------------------------- top level
+
+
+def _ground_points(index: Mapping[str, int], ends: Mapping[str, int]) -> list[int]:
+    """Source points (into [joints; End Sites]) of the feet: Foot/ToeBase heads and ends, else Leg ends."""
+    pts = [p for b in _FEET if b in index for p in (index[b], ends[b]) if p >= 0]
+    return pts or [ends[b] for b in ("LeftLeg", "RightLeg") if ends.get(b, -1) >= 0]
+
+
+def _clip_ground(motion: Mapping, M: "np.ndarray", gp: list[int], start_s: float, end_s: float) -> float:
+    """Lowest aligned foot point over the source frames in [start_s, end_s] (native rate, so fps-independent)."""
+    import numpy as np
+
+    dt = float(np.asarray(motion["frame_time"]))
+    n = np.asarray(motion["rotations"]).shape[0]
+    i0, i1 = int(np.floor(start_s / dt + 1e-6)), min(int(np.ceil(end_s / dt - 1e-6)) + 1, n)
+    sl = slice(i0, max(i1, i0 + 1))
+    pts, _ = _source_pose(motion, np.asarray(motion["rotations"], float)[sl],
+                          np.asarray(motion["translations"], float)[sl], M)
+    return float(pts[:, gp, 1].min())
+
+
+def _place(rig: Mapping, D: "np.ndarray", src_hips: "np.ndarray", src_low: "np.ndarray", src_ground: float,
+           scale: float) -> tuple["np.ndarray", "np.ndarray", "np.ndarray"]:
+    """Root heads (F, 3) and posed heads / tails (F, B, 3): scaled horizontal travel, feet on the ground.
+
+    src_hips: (F, 3) aligned source hips; src_low: (F,) lowest aligned source foot height per frame.
+    """
+    import numpy as np
+
+    bones, _, h0, t0 = rig_arrays(rig)
+    hips = h0[bones.index("Hips")] + scale * (src_hips - src_hips[:1]) * [1.0, 0.0, 1.0]
+    heads, tails = pose_target(rig, D, hips)
+    feet = [i for i, b in enumerate(bones) if b in _FEET] or [i for i, b in enumerate(bones) if b.endswith("Leg")]
+    low = np.minimum(heads[:, feet, 1].min(1), tails[:, feet, 1].min(1))
+    ground = min(h0[feet, 1].min(), t0[feet, 1].min())
+    lift = ground + scale * np.maximum(src_low - src_ground, 0.0) - low  # jumps rise, nothing sinks
+    hips[:, 1] += lift
+    heads[..., 1] += lift[:, None]
+    tails[..., 1] += lift[:, None]
+    return hips, heads, tails
+
+
+def face_camera(motion: Mapping, rot: "np.ndarray", trans: "np.ndarray", M: "np.ndarray", ix: Mapping[str, int]
+                ) -> "np.ndarray":
+    """The turn (3, 3) about +y after which the aligned source faces +z in its first posed frame."""
+    import numpy as np
+
+    pts, _ = _source_pose(motion, rot[:1], trans[:1], M)
+    left = pts[0, ix["LeftUpLeg"]] - pts[0, ix["RightUpLeg"]] + pts[0, ix["LeftArm"]] - pts[0, ix["RightArm"]]
+    fx, fz = -left[2], left[0]  # forward = left x up
+    if np.hypot(fx, fz) < 1e-9:
+        return np.eye(3)
+    a = -np.arctan2(fx, fz)
+    return np.array([[np.cos(a), 0.0, np.sin(a)], [0.0, 1.0, 0.0], [-np.sin(a), 0.0, np.cos(a)]])
+
+
+def retarget(motion: Mapping, rig: Mapping, mapping: Mapping[str, str | None] | None = None, fps: float = 30.0,
+             start_s: float = 0.0, end_s: float | None = None, facing: str = "first_frame") -> Retargeted:
+    """Retarget motion.npz arrays onto a rig.json dict at fps over [start_s, end_s] seconds.
+
+    motion: {names, parents, offsets, rotations (F0, J, 4), translations (F0, J, 3), end_parents,
+    end_offsets, frame_time}; mapping: user overrides {target bone: source joint or None};
+    facing: "first_frame" turns the motion so the character faces the front camera when the clip
+    starts, "rest" keeps the facing of the source's rest pose.
+    """
+    import numpy as np
+
+    names = tuple(str(n) for n in np.asarray(motion["names"]).tolist())
+    parents = [int(p) for p in np.asarray(motion["parents"])]
+    end_parents = [int(p) for p in np.asarray(motion["end_parents"]).reshape(-1)]
+    smap = map_skeleton(names, mapping)
+    ix = smap.index
+    rest_j, rest_e = rest_pose(parents, motion["offsets"], end_parents, np.asarray(motion["end_offsets"]).reshape(-1, 3))
+    ends = source_ends(names, parents, end_parents, rest_j, rest_e, ix)
+    M = align_axes(rest_j, ix["Hips"], ix["Head"], ix["LeftUpLeg"], ix["RightUpLeg"])
+    rest_pts = np.concatenate([rest_j, rest_e]) @ M.T
+
+    bones, bparents, h0, t0 = rig_arrays(rig)
+    lacking = [b for b in REQUIRED if b not in bones]
+    if lacking:
+        raise InputError(f"retarget: the rig lacks bones {', '.join(lacking)}, expected the 22 Mixamo-named bones")
+    if np.any(np.linalg.norm(t0 - h0, axis=1) <= 0):
+        raise InputError("retarget: the rig has a zero-length bone")
+    heads_j = [ix.get(b, -1) for b in bones]
+    times, rot, trans = resample(motion, fps, start_s, end_s)
+    pts, wq = _source_pose(motion, rot, trans, M)
+    if facing == "first_frame":
+        # the turn acts on the posed source only: the rest alignment (and with it the twist) stays
+        Y = face_camera(motion, rot, trans, M, ix)
+        pts, wq = pts @ Y.T, quat_mul(np.broadcast_to(matrix_to_quat(Y), wq.shape), wq)
+    D, dirs = _bone_rotations(pts, wq, rest_pts, _unit(t0 - h0), heads_j, [ends.get(b, -1) for b in bones], bparents)
+
+    tlen = {b: float(np.linalg.norm(t0[i] - h0[i])) for i, b in enumerate(bones)}
+    slen = {b: float(np.linalg.norm(rest_pts[ends[b]] - rest_pts[ix[b]])) for b in ix if ends[b] >= 0}
+    scale = _leg_length(tlen, "target rig") / _leg_length(slen, "source skeleton")
+    gp = _ground_points(ix, ends)
+    hips, heads, tails = _place(rig, D, pts[:, ix["Hips"]], pts[:, gp, 1].min(1),
+                                _clip_ground(motion, M, gp, start_s, times[-1]), scale)
+    mapped = np.array([h >= 0 and p >= 0 for h, p in zip(heads_j, bparents)])  # the root is not a direction
+    return Retargeted(bones=bones, times=times, rotations=D, hips=hips, src_dirs=dirs, mapped=mapped,
+                      heads=heads, tails=tails, scale=float(scale), mapping=dict(smap.joints), table=smap.table,
+                      axes=M, consistency=consistency(dirs, heads, tails, mapped, bones), fps=float(fps))

@@ -1,0 +1,154 @@
+"""render: Workbench frames of the rigged character playing a retargeted motion (paper §3.4, §4.1).
+
+Per frame (layout of tasks.common.frames): colour F, mask G_mask, positional hint G_pos, depth and the
+edge map G_edge. Edges are either Canny on the 8-bit depth (the paper; the authors' thresholds
+50/150) or a thresholded Sobel gradient of the position map (what the authors switched to later):
+`edges` selects. The camera is the front one, any fixed azimuth/elevation, or an orbit over the
+clip; tasks.render.keyframe renders the rest pose with the same code.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from spinup.errors import InputError
+from spinup.task import Field, Params, TaskContext, task
+
+if TYPE_CHECKING:
+    import numpy as np
+
+EDGE_METHODS = ("depth_canny", "pos_sobel")
+
+
+class EdgeParams(Params):
+    """How G_edge is drawn."""
+
+    edges: str = Field("pos_sobel", pattern="^(depth_canny|pos_sobel)$",
+                       description="edge map: Canny on depth (paper) or Sobel on the position map")
+    canny_low: float = Field(50.0, ge=0, le=255, description="Canny lower threshold, 8-bit depth levels")
+    canny_high: float = Field(150.0, ge=0, le=255, description="Canny upper threshold, 8-bit depth levels")
+    sobel_threshold: float = Field(0.02, gt=0, le=1, description="pos-map gradient above which a pixel is an edge, "
+                                   "fraction of the image side per pixel")
+
+
+class RenderParams(EdgeParams):
+    """Camera of a rendered clip."""
+
+    azimuth: float = Field(0.0, ge=-360, le=360, description="camera rotation about the up axis from the front, degrees")
+    elevation: float = Field(0.0, ge=-89, le=89, description="camera angle above the horizon, degrees")
+    orbit: bool = Field(False, description="turn the camera a full circle of azimuth over the clip (the spin)")
+    max_frames: int | None = Field(None, ge=1, description="render at most this many frames of the clip, frames")
+    margin: float = Field(1.25, ge=1, le=3, description="canvas side over the drawing's side at the same pixel scale, "
+                          "ratio (room for raised arms and jumps)")
+    preview_size: int = Field(256, ge=32, le=1024, description="side of the preview GIF, pixels")
+
+
+def depth_edges(depth: np.ndarray, mask: np.ndarray, low: float, high: float) -> np.ndarray:
+    """Canny edges of (S, S) depth (larger = nearer) normalised to 8 bits over the mask; (S, S) bool."""
+    import cv2
+    import numpy as np
+
+    d = np.zeros(depth.shape, np.uint8)
+    if mask.any():
+        lo, hi = float(depth[mask].min()), float(depth[mask].max())
+        d[mask] = np.clip(64 + 191 * (depth[mask] - lo) / max(hi - lo, 1e-6), 0, 255).astype(np.uint8)
+    return cv2.Canny(d, low, high) > 0
+
+
+def pos_edges(pos: np.ndarray, mask: np.ndarray, threshold: float) -> np.ndarray:
+    """Thresholded Sobel gradient of the (S, S, 2) position map and the mask; (S, S) bool."""
+    import cv2
+    import numpy as np
+
+    layers = np.dstack([pos, mask.astype(np.float32)]).astype(np.float32)
+    g = np.zeros(mask.shape, np.float32)
+    for c in range(3):
+        gx = cv2.Sobel(layers[..., c], cv2.CV_32F, 1, 0, ksize=3) / 8
+        gy = cv2.Sobel(layers[..., c], cv2.CV_32F, 0, 1, ksize=3) / 8
+        g = np.maximum(g, np.hypot(gx, gy))
+    edge = g > threshold
+    return edge & cv2.dilate(mask.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+
+
+def edge_map(raw: Any, params: EdgeParams, depth: np.ndarray) -> np.ndarray:
+    """G_edge of one render by the selected method; (S, S) bool."""
+    if params.edges == "depth_canny":
+        return depth_edges(depth, raw.mask, params.canny_low, params.canny_high)
+    return pos_edges(raw.pos, raw.mask, params.sobel_threshold)
+
+
+def build_scene(rig: Path, mesh: Path, animation: Path | None, margin: float = 1.0) -> tuple[Any, Any, Any, dict]:
+    """Set up the rigged, coloured character (and its action); return scene, armature, camera, rig doc."""
+    from tasks.blender import bpy_render, bpy_scene
+    from tasks.common.mesh_io import read_ply
+    from tasks.motion.rig import load_rig
+
+    doc, idx, wt = load_rig(rig)
+    verts, faces, colors = read_ply(Path(mesh) / "mesh.ply", "mesh/mesh.ply")
+    if len(idx) != len(verts):
+        raise InputError(f"render: the rig weights {len(idx)} vertices but the mesh has {len(verts)}; "
+                         "expected the rig built from this mesh")
+    side = doc["side"]
+    scene = bpy_scene.reset()
+    ob = bpy_scene.add_mesh("character", verts, faces, {"color": colors / 255.0}, "color")
+    arm = bpy_scene.add_armature("rig", doc["bones"])
+    names = [b["name"] for b in doc["bones"]]
+    bpy_scene.bind(ob, arm, names, idx, wt)
+    if animation is not None:
+        import numpy as np
+
+        z = np.load(Path(animation) / "animation.npz")
+        bpy_scene.set_action(arm, names, z["basis"], z["root_location"], float(z["fps"]))
+    cam = bpy_render.setup(scene, ob, verts[:, :2] / side, canvas_side(side, margin))
+    return scene, arm, cam, doc
+
+
+def canvas_side(side: int, margin: float) -> int:
+    """Side of the rendered canvas, pixels: the drawing's side times the margin, rounded to even."""
+    return 2 * round(side * margin / 2)
+
+
+def to_frame(raw: Any, params: EdgeParams, cam_dist: float, side: int) -> Any:
+    """Turn a raw render into a tasks.common.frames.Frame (sRGB uint8 colour, depth larger = nearer)."""
+    import numpy as np
+
+    from tasks.common.frames import Frame
+
+    depth = np.where(raw.mask, cam_dist + side - raw.distance, 0.0).astype(np.float32)
+    color = np.rint(raw.color * 255).astype(np.uint8) * raw.mask[..., None]
+    return Frame(color, raw.mask, raw.pos, edge_map(raw, params, depth), depth)
+
+
+def depth_scale(side: int) -> float:
+    """uint16 steps per pixel of depth: depth spans at most 3 sides (camera at 2 sides)."""
+    return 65535.0 / (3.0 * side)
+
+
+@task(params=RenderParams, inputs=("mesh", "rig", "animation"), outputs=("frames.json", "preview.gif"),
+      libraries=("numpy", "opencv-contrib-python-headless", "bpy", "openexr", "pillow"))
+def render(ctx: TaskContext, params: RenderParams, mesh: Path, rig: Path, animation: Path) -> None:
+    """Render every frame of the retargeted clip through the camera; write frames and a preview GIF."""
+    import numpy as np
+
+    from tasks.blender import bpy_render
+    from tasks.common.frames import on_white, write_frame, write_gif, write_index
+
+    scene, _, cam, doc = build_scene(rig, mesh, animation, params.margin)
+    side, size = doc["side"], canvas_side(doc["side"], params.margin)
+    fps = float(np.load(Path(animation) / "animation.npz")["fps"])
+    count = scene.frame_end - scene.frame_start + 1
+    if params.max_frames:
+        count = min(count, params.max_frames)
+    previews = []
+    for i in ctx.progress(range(count), label="frames"):
+        scene.frame_set(scene.frame_start + i)
+        az = params.azimuth + (360.0 * i / count if params.orbit else 0.0)
+        dist = bpy_render.place_camera(cam, size, az, params.elevation, (side / 2, side / 2, 0.0))
+        frame = to_frame(bpy_render.render(scene), params, dist, side)
+        write_frame(ctx.out, i, frame, depth_scale(side))
+        previews.append(on_white(frame))
+    write_index(ctx.out, count, size, fps, depth_scale=depth_scale(side), edges=params.edges, drawing_side=side,
+                camera={"azimuth": params.azimuth, "elevation": params.elevation, "orbit": params.orbit})
+    write_gif(ctx.out / "preview.gif", previews, fps, params.preview_size)

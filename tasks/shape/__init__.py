@@ -1,0 +1,1 @@
+"""Paper §3.2: coarse shape, front-view cutting, skeleton-based thinning, vertex colours."""

@@ -1,0 +1,1 @@
+"""Paper §3.4: the two stylisation U-Nets (U_texture, U_outline), their training, inference and encoding."""

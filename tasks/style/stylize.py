@@ -1,0 +1,73 @@
+"""stylize: full-frame inference of both U-Nets on every rendered frame (paper §3.4).
+
+Inputs: `frames` = a render output directory (frames.json + N frames, tasks.common.frames layout);
+`texture`, `outline` = the train_texture and train_outline outputs. For frame i it writes
+frames/{i:04d}_texture.png (O' = U_texture(F, G_mask, G_pos), RGB) and frames/{i:04d}_stylized.png
+(O = U_contour(O' + G_edge, G_mask, G_pos), RGBA, alpha = the frame mask grown by `alpha_grow`
+pixels), plus stylized.json {count, size, fps}. Frames go through the nets `batch` at a time.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from spinup.task import Field, Params, TaskContext, task
+
+
+class StylizeParams(Params):
+    """Inference settings."""
+
+    batch: int = Field(2, ge=1, description="frames per network pass, count")
+    bf16: bool = Field(True, description="bfloat16 autocast for the network passes (~2x faster on AMX CPUs), flag")
+    alpha_grow: int = Field(0, ge=0, description="dilate the frame mask by this much for the alpha of O (strokes "
+                                                  "overhang the silhouette), pixels")
+
+
+def stylize_frames(tex, outl, frames: list, bf16: bool = True, batch: int = 2):
+    """Run both nets on a list of tasks.common.frames.Frame; returns (O' list, O list) of (R, R, 3) uint8."""
+    import numpy as np
+
+    from tasks.style.style_training import infer, outline_input, texture_input, to_uint8
+
+    x1 = np.stack([texture_input(f.color, f.mask, f.pos) for f in frames])
+    o1 = to_uint8(infer(tex, x1, batch=batch, bf16=bf16))
+    x2 = np.stack([outline_input(o, f.edge, f.mask, f.pos) for o, f in zip(o1, frames)])
+    o2 = to_uint8(infer(outl, x2, batch=batch, bf16=bf16))
+    return list(o1), list(o2)
+
+
+@task(params=StylizeParams, inputs=("frames", "texture", "outline"), outputs=("stylized.json",),
+      libraries=("torch", "numpy", "opencv-contrib-python-headless"))
+def stylize(ctx: TaskContext, params: StylizeParams, frames: Path, texture: Path, outline: Path) -> None:
+    """Stylise every frame of `frames` with the trained U_texture and U_contour; write PNGs and stylized.json."""
+    import cv2
+    import numpy as np
+
+    from tasks.common.frames import read_frame, read_index
+    from tasks.common.raster import write_png
+    from tasks.style.style_training import load_weights
+
+    index = read_index(Path(frames))
+    count = int(index["count"])
+    tex, outl = load_weights(texture, "texture"), load_weights(outline, "outline")
+    out = ctx.out / "frames"
+    out.mkdir(parents=True, exist_ok=True)
+    starts = range(0, count, params.batch)
+    kernel = np.ones((2 * params.alpha_grow + 1,) * 2, np.uint8)
+    for s in ctx.progress(starts, total=len(starts), label="stylize"):
+        ids = list(range(s, min(count, s + params.batch)))
+        got = [read_frame(Path(frames), i) for i in ids]
+        o1, o2 = stylize_frames(tex, outl, got, params.bf16, params.batch)
+        for i, f, a, b in zip(ids, got, o1, o2):
+            write_png(out / f"{i:04d}_texture.png", a)
+            alpha = f.mask.astype(np.uint8) * 255
+            if params.alpha_grow:
+                alpha = cv2.dilate(alpha, kernel)
+            bgra = cv2.cvtColor(np.dstack([b, alpha]), cv2.COLOR_RGBA2BGRA)
+            ok, buf = cv2.imencode(".png", bgra, [cv2.IMWRITE_PNG_COMPRESSION, 3])
+            if not ok:
+                raise OSError(f"cannot encode stylized frame {i}")
+            (out / f"{i:04d}_stylized.png").write_bytes(buf.tobytes())
+    doc = {"count": count, "size": int(index["size"]), "fps": float(index["fps"])}
+    (ctx.out / "stylized.json").write_text(json.dumps(doc, indent=2) + "\n")

@@ -1,0 +1,1 @@
+"""Synthetic training and evaluation data: procedural bipeds, sphere tracing, pen strokes on paper."""
