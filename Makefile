@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 SPINUP := $(VENV)/bin/spinup
 JOBS   ?= 2
 
-.PHONY: install demo test test-all bench weights eval-contour clean-store
+.PHONY: install browser demo paper test test-all regress regress-update bench weights eval-contour clean-store
 
 install: $(STAMP)
 
@@ -20,16 +20,37 @@ $(STAMP): pyproject.toml | $(PY)
 	$(PY) -m pip install --quiet -e '.[dask,test]'
 	@touch $@
 
+# The paper's figures (tasks/figures/), all cached: out/paper/index.html plus one PNG + caption each.
+paper: $(STAMP)
+	$(SPINUP) make workflows/paper.toml paper -j $(JOBS) --report out/paper/make.json
+	$(SPINUP) export workflows/paper.toml out/paper/build paper
+	cp out/paper/build/paper/paper_index/* out/paper/
+	@echo "figures: $(CURDIR)/out/paper/index.html"
+
+# The report test opens pages in a real browser: Debian's chromium, installed when missing.
+browser:
+	@command -v chromium >/dev/null || { [ "$$(id -u)" = 0 ] && apt-get update -qq && apt-get install -y -qq chromium >/dev/null; } \
+	  || { echo "the tests need Chromium: sudo apt-get install chromium" >&2; exit 1; }
+
 demo: $(STAMP)
 	$(SPINUP) make workflows/demo.toml -j $(JOBS)
 	$(SPINUP) export workflows/demo.toml out/demo
-	@echo "animations: $(CURDIR)/out/demo/animations/ (every stage: out/demo/<target>/<task>/; store: $(CURDIR)/.spinup)"
+	$(SPINUP) report workflows/demo.toml out/demo/report
+	@echo "animations: $(CURDIR)/out/demo/animations/ (every stage: out/demo/<target>/<task>/; report: out/demo/report/index.html; store: $(CURDIR)/.spinup)"
 
-test: $(STAMP)
+test: $(STAMP) browser
 	$(PY) -m pytest -q -m "not slow"
 
-test-all: $(STAMP)
+test-all: $(STAMP) browser
 	$(PY) -m pytest -q
+
+# Cached regression checks (also part of `make test`): workflows/regress.toml through the engine into
+# $(SPINUP_TEST_STORE) (default ~/.cache/spinup/test-store), compared with tests/regress/baseline.json.
+regress: $(STAMP)
+	$(PY) -m tests.regress.harness -j $(JOBS)
+
+regress-update: $(STAMP)
+	$(PY) -m tests.regress.harness -j $(JOBS) --accept
 
 bench: $(STAMP)
 	$(PY) -m tests.bench.run

@@ -64,6 +64,11 @@ def _parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     s = sub.add_parser("status", help="show which tasks of a job are up to date")
     s.add_argument("job", type=Path)
 
+    r = sub.add_parser("report", help="write a self-contained HTML page of a job's results (DIR/index.html)")
+    r.add_argument("job", type=Path)
+    r.add_argument("dest", type=Path, nargs="?", default=Path("out/report"), metavar="DIR")
+    r.add_argument("targets", nargs="*", metavar="TARGET")
+
     x = sub.add_parser("export", help="copy finished outputs to DIR/<target>/<task>/")
     x.add_argument("job", type=Path)
     x.add_argument("dest", type=Path, metavar="DIR")
@@ -153,6 +158,16 @@ def cmd_export(args) -> int:
     return 0
 
 
+def cmd_report(args) -> int:
+    from spinup import runs
+    from spinup.report import write_report
+
+    page, rows = write_report(runs.load(args.job, args.targets), open_store(args), args.dest)
+    missing = sum(not r.built for r in rows)
+    print(f"report: {page} ({len(rows)} tasks, {len(rows) - missing} built" + (f", {missing} not built yet)" if missing else ")"))
+    return 0
+
+
 def cmd_store(args) -> int:
     from store import maintenance
 
@@ -182,7 +197,7 @@ def cmd_store(args) -> int:
     return 0
 
 
-COMMANDS = {"make": cmd_make, "explain": cmd_explain, "status": cmd_status, "export": cmd_export, "store": cmd_store}
+COMMANDS = {"make": cmd_make, "explain": cmd_explain, "status": cmd_status, "export": cmd_export, "report": cmd_report, "store": cmd_store}
 
 
 def main(argv: list[str] | None = None) -> int:

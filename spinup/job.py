@@ -32,6 +32,32 @@ from spinup.task import Params, get_task, register_catalog
 
 NAME = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
 RESERVED = {"motions"}
+# What each input file must be, checked from its first bytes before anything is copied into the
+# store (a job naming /etc/passwd as a drawing is refused here, and its bytes are never echoed).
+# A workflow whose inputs are something else sets INPUT_KINDS in its module ({} checks nothing).
+INPUT_KINDS = {"drawing": "image", "mask": "image", "bvh": "bvh"}
+_KIND_TEXT = {"image": "a PNG or JPEG image", "bvh": "a BVH motion (a text file starting with HIERARCHY)"}
+
+
+def sniff(path: Path, kind: str) -> str | None:
+    """Return None when `path` looks like `kind` from its first bytes, else what it looks like instead
+    (a type, never the file's contents)."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(64)
+    except OSError as e:
+        return f"unreadable ({e.strerror})"
+    if kind == "image" and (head.startswith(b"\x89PNG\r\n\x1a\n") or head.startswith(b"\xff\xd8\xff")):
+        return None
+    if kind == "bvh" and head.lstrip(b"\xef\xbb\xbf \t\r\n").upper().startswith(b"HIERARCHY"):
+        return None
+    if not head:
+        return "an empty file"
+    try:
+        head.decode("utf-8")
+        return "a text file"
+    except UnicodeDecodeError:
+        return "binary data of another kind"
 
 
 class _Strict(BaseModel):
@@ -147,6 +173,7 @@ def _check(job: Job, path: Path) -> Job:
     if job.preset not in presets(job):
         raise JobError(f"{path}: key 'preset': unknown preset {job.preset!r}; expected one of {', '.join(presets(job))}")
     base = path.absolute().parent
+    kinds = getattr(workflow_module(job), "INPUT_KINDS", INPUT_KINDS)
     resolved: dict[str, Any] = {}
     for group in ("characters", "motions", "cameras"):
         items = getattr(job, group)
@@ -166,6 +193,9 @@ def _check(job: Job, path: Path) -> Job:
                 full = (base / p).resolve()
                 if not full.is_file():
                     raise JobError(f"{path}: key '{group}[{i}].{field}': file not found: {full}")
+                if field in kinds and (seen := sniff(full, kinds[field])) is not None:
+                    raise JobError(f"{path}: key '{group}[{i}].{field}': {full} is {seen}; "
+                                   f"expected {_KIND_TEXT[kinds[field]]}")
                 updates[field] = full
             fixed.append(item.model_copy(update=updates))
         resolved[group] = fixed

@@ -21,10 +21,14 @@ class Loaded:
     job: Job
     graph: Graph
     nodes: list[Node]
+    variant: str = ""  # non-empty when top-level keys were overridden (evaluation runs)
 
     @property
     def job_id(self) -> str:
-        return hash_bytes(f"{self.job.path}|{self.job.workflow}".encode())[:16]
+        """The name of this job's run record. A variant (say `spinup eval motion --sheet`, which
+        renders front-only at 2 fps) has its own record, so it never replaces the job's results."""
+        base = f"{self.job.path}|{self.job.workflow}"
+        return hash_bytes((base + (f"|{self.variant}" if self.variant else "")).encode())[:16]
 
 
 def load(job_path: Path | str, targets: list[str] = (), until: str | None = None,
@@ -32,20 +36,30 @@ def load(job_path: Path | str, targets: list[str] = (), until: str | None = None
     """Parse the job (with top-level keys replaced by `overrides`), build its graph, select targets."""
     import importlib
 
+    from store.objects import canonical_json
+
     job = load_job(job_path)
+    variant = ""
     if overrides:
         job = job.model_copy(update=overrides)
+        variant = hash_bytes(canonical_json(job.model_dump(mode="json")))[:16]
     graph = workflow_module(job).build(job)
-    return Loaded(job, graph, graph.select(targets, until))
+    return Loaded(job, graph, graph.select(targets, until), variant)
 
 
 def _record(store: Store, loaded: Loaded, done: dict[str, Outcome], pin: str | None) -> None:
-    """Update the job's run reference (the results gc keeps), and the pin if asked."""
-    old = store.actions.read_ref("runs", loaded.job_id) or {}
-    nodes = {k: v for k, v in old.get("nodes", {}).items() if k in loaded.graph.nodes}
-    nodes.update({nid: o.key for nid, o in done.items() if o.status in ("ran", "cached") and o.key})
-    doc = {"job": str(loaded.job.path), "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "nodes": nodes}
-    store.actions.write_ref("runs", loaded.job_id, doc)
+    """Update the job's run reference (the results gc keeps), and the pin if asked.
+
+    The read-merge-write happens under the reference's lock, so two makes of one job with different
+    targets each add their entries and neither loses the other's."""
+    with store.actions.ref_lock("runs", loaded.job_id):
+        old = store.actions.read_ref("runs", loaded.job_id) or {}
+        nodes = {k: v for k, v in old.get("nodes", {}).items() if k in loaded.graph.nodes}
+        nodes.update({nid: o.key for nid, o in done.items() if o.status in ("ran", "cached") and o.key})
+        doc = {"job": str(loaded.job.path), "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "nodes": nodes}
+        if loaded.variant:
+            doc["variant"] = loaded.variant
+        store.actions.write_ref("runs", loaded.job_id, doc)
     if pin:
         store.actions.write_ref("pins", pin, doc)
 
@@ -53,6 +67,8 @@ def _record(store: Store, loaded: Loaded, done: dict[str, Outcome], pin: str | N
 def make(loaded: Loaded, store: Store, executor, on_event: Callable[[dict[str, Any]], None], *,
          keep_going: bool = False, pin: str | None = None) -> dict[str, Outcome]:
     """Build the selected nodes; return their outcomes."""
+    if pin:
+        store.actions._ref_name(pin)  # a bad --pin fails before anything runs
     store.init()
     with store.session_lock():
         done = Scheduler(store, executor, on_event, keep_going=keep_going).run(loaded.nodes)
@@ -120,37 +136,42 @@ def explain(loaded: Loaded, store: Store) -> list[tuple[Node, str, str]]:
 
 
 def export(loaded: Loaded, store: Store, dest: Path) -> tuple[list[Path], list[Node]]:
-    """Copy finished outputs to ``dest/<target>/<task>/``; return (files written, nodes not built)."""
+    """Copy finished outputs to ``dest/<target>/<task>/``; return (files written, nodes not built).
+
+    Each file is written atomically (a temp file renamed over the old one), never through a
+    symlink found under `dest` and never outside it."""
     if not store.exists():
         raise StoreError(f"no store at {store.root}; run spinup make first")
     done = Planner(store).probe(loaded.nodes)
     written, missing = [], []
+    dest = Path(dest)
     for node in loaded.nodes:
         o = done[node.id]
         if o.status != "cached":
             missing.append(node)
             continue
-        folder = dest / node.target / node.task
-        folder.mkdir(parents=True, exist_ok=True)
-        for rel in o.outputs["entries"]:
-            (folder / rel).unlink(missing_ok=True)
-        store.objects.materialize(o.outputs["entries"], folder, link=False)
-        written.extend(folder / rel for rel in o.outputs["entries"])
-        written.extend(_readable_copies(loaded, node, folder, dest))
+        prefix = f"{node.target}/{node.task}"
+        store.objects.materialize({f"{prefix}/{rel}": m for rel, m in o.outputs["entries"].items()}, dest,
+                                  link=False)
+        written.extend(dest / prefix / rel for rel in o.outputs["entries"])
+        written.extend(_readable_copies(loaded, node, dest / prefix, dest))
     return written, missing
+
+
+def readable_name(target: str) -> str:
+    """Flatten a target ("char/motion/camera") into one file name, injectively: parts are joined by
+    "_" and an "_" inside a part is doubled ("a_b"+"c" -> "a__b_c", "a"+"b_c" -> "a_b__c"); since a
+    name never starts with "_", no two targets share a name."""
+    return "_".join(part.replace("_", "__") for part in target.split("/"))
 
 
 def _readable_copies(loaded: Loaded, node: Node, folder: Path, dest: Path) -> list[Path]:
     """Copy the files the workflow's EXPORTS names ({task: {file: "pattern with {name}"}}) to readable paths."""
-    import importlib
-    import shutil
+    from store.objects import write_inside
 
     exports = getattr(workflow_module(loaded.job), "EXPORTS", {}).get(node.task, {})
     out = []
     for rel, pattern in exports.items():
-        if (folder / rel).is_file():
-            target = dest / pattern.format(name=node.target.replace("/", "_"))
-            target.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(folder / rel, target)
-            out.append(target)
+        if (folder / rel).is_file() and not (folder / rel).is_symlink():
+            out.append(write_inside(dest, pattern.format(name=readable_name(node.target)), folder / rel, link=False))
     return out

@@ -57,7 +57,10 @@ def _stage_inputs(store: Store, spec: dict[str, Any], in_dir: Path) -> dict[str,
             paths[name] = None
         elif inp["kind"] == "file":
             digest = inp["digest"]
-            if not store.objects.is_intact(digest, os.stat(inp["path"]).st_size):  # ingest it once
+            # Every object handed to a task is re-hashed first (as materialize does for trees): an
+            # ingested drawing that rotted in place is quarantined and ingested again from the user's file.
+            if not store.objects.is_intact(digest, os.stat(inp["path"]).st_size) or not store.objects.verify(digest):
+                store.objects.quarantine(digest)
                 digest, _ = store.objects.put_file(Path(inp["path"]))
             if digest != inp["digest"]:
                 raise InputError(f"{inp['role']}: {inp['path']} changed while the build was running; run make again")

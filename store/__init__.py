@@ -17,6 +17,24 @@ __all__ = ["Store", "default_root", "hash_bytes", "hash_file"]
 FORMAT = "spinup-store 1\n"
 
 
+def write_marker(marker: Path) -> None:
+    """Create the FORMAT file complete or not at all (a hard link of a written temp file), so two
+    makes racing on one empty folder both succeed and neither reads a half-written marker."""
+    tmp = marker.with_name(f".FORMAT.{os.getpid()}")
+    tmp.write_text(FORMAT)
+    try:
+        os.link(tmp, marker)
+    except FileExistsError:
+        pass
+    finally:
+        tmp.unlink()
+
+
+def _is_empty(folder: Path) -> bool:
+    """True when `folder` holds nothing but another process's marker being written."""
+    return all(p.name.startswith(".FORMAT.") for p in folder.iterdir())
+
+
 def default_root() -> Path:
     """Return the store directory: ``$SPINUP_STORE`` or ``.spinup/`` in the working directory."""
     return Path(os.environ.get("SPINUP_STORE") or ".spinup").absolute()
@@ -32,14 +50,21 @@ class Store:
         self.stats = StatCache(self.root / "statcache.sqlite")
 
     def init(self) -> "Store":
-        """Create the store's directories (idempotent)."""
+        """Create the store's directories (idempotent). A store is only ever created in a missing or
+        empty folder: an existing folder with anything in it and no FORMAT marker is refused, so
+        ``--store ~`` can never make gc delete a user's files."""
         from store.errors import StoreError
 
         marker = self.root / "FORMAT"
         try:
-            self.root.mkdir(parents=True, exist_ok=True)
             if not marker.exists():
-                marker.write_text(FORMAT)
+                if self.root.exists() and not self.root.is_dir():
+                    raise StoreError(f"{self.root} is not a folder; --store needs a new or empty folder")
+                if self.root.is_dir() and not _is_empty(self.root) and not marker.exists():
+                    raise StoreError(f"{self.root} is not empty and is not a spinup store (no FORMAT file); "
+                                     "choose a new or empty folder for the store")
+                self.root.mkdir(parents=True, exist_ok=True)
+                write_marker(marker)
         except OSError as e:
             raise StoreError(f"cannot create the store at {self.root}: {e.strerror}") from None
         if marker.read_text() != FORMAT:

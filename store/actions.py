@@ -7,6 +7,7 @@ Layout under the store root::
     locks/store.lock          shared by every `make`, exclusive for `gc`
     refs/runs/<job>.json      the keys of a job's latest run: the "current results" gc keeps
     refs/pins/<name>.json     runs pinned by name
+    locks/ref-<kind>-<name>.lock  held while a reference is read, merged and rewritten
     logs/<key>.log            a task's stdout and stderr
 """
 
@@ -16,17 +17,21 @@ import contextlib
 import fcntl
 import json
 import os
+import re
 import tempfile
 from pathlib import Path
 from typing import Any, Iterator
 
-from store.objects import ObjectStore, canonical_json, fsync_dir
+from store.errors import CorruptObjectError, StoreError
+from store.objects import ObjectStore, canonical_json, check_entries, fsync_dir, is_digest, make_dirs
+
+REF_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 
 def write_atomic(path: Path, data: bytes, tmp_dir: Path) -> None:
     """Write `data` to `path` through a fsynced temp file and a rename."""
-    tmp_dir.mkdir(parents=True, exist_ok=True)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    make_dirs(tmp_dir)
+    make_dirs(path.parent)
     fd, name = tempfile.mkstemp(dir=tmp_dir, prefix="meta-")
     with os.fdopen(fd, "wb") as f:
         f.write(data)
@@ -64,15 +69,21 @@ class ActionCache:
         self.logs = root / "logs"
         self.refs = root / "refs"
 
+    @staticmethod
+    def _key(key: str) -> str:
+        if not isinstance(key, str) or not is_digest(key):
+            raise StoreError(f"{key!r} is not a task key")
+        return key
+
     def entry_path(self, key: str) -> Path:
-        return self.actions / key[:2] / f"{key}.json"
+        return self.actions / key[:2] / f"{self._key(key)}.json"
 
     def log_path(self, key: str) -> Path:
-        return self.logs / f"{key}.log"
+        return self.logs / f"{self._key(key)}.log"
 
     def lock(self, key: str):
         """Lock `key` so one process computes it while others wait."""
-        return flock(self.locks / f"{key}.lock")
+        return flock(self.locks / f"{self._key(key)}.lock")
 
     def read(self, key: str) -> dict[str, Any] | None:
         """Return the raw entry for `key`, or None when absent or unreadable."""
@@ -84,15 +95,37 @@ class ActionCache:
     def get(self, key: str) -> dict[str, Any] | None:
         """Return the entry for `key` if every object it names is present and unmodified."""
         entry = self.read(key)
-        if entry is None or entry.get("key") != key:
+        if not self.valid(key, entry):
             return None
-        out = entry["outputs"]
+        out = entry["outputs"]  # type: ignore[index]
         if not self.objects.is_intact(out["manifest"], out["manifest_size"]):
             return None
         for meta in out["entries"].values():
             if not self.objects.is_intact(meta["digest"], meta["size"]):
                 return None
+        try:  # the entry must list exactly what its (content-checked) manifest object lists
+            if self.objects.read_manifest(out["manifest"]) != out["entries"]:
+                return None
+        except CorruptObjectError:
+            return None
         return entry
+
+    @staticmethod
+    def valid(key: str, entry: Any) -> bool:
+        """True when `entry` is well-formed for `key`: every manifest entry a plain relative path with
+        a digest-shaped object name (a tampered or shared store cannot make a worker write elsewhere)."""
+        if not isinstance(entry, dict) or entry.get("key") != key:
+            return False
+        out = entry.get("outputs")
+        if not isinstance(out, dict) or not isinstance(out.get("manifest"), str) or not is_digest(out["manifest"]):
+            return False
+        if not isinstance(out.get("manifest_size"), int):
+            return False
+        try:
+            check_entries(out.get("entries"))
+        except CorruptObjectError:
+            return False
+        return True
 
     def put(self, key: str, entry: dict[str, Any]) -> None:
         """Record `entry` for `key`; call only after its objects are published."""
@@ -108,16 +141,29 @@ class ActionCache:
             return
         for sub in sorted(self.actions.iterdir()):
             for p in sorted(sub.glob("*.json")):
-                yield p.stem
+                if is_digest(p.stem) and p.stem[:2] == sub.name:
+                    yield p.stem
 
     # -- references -----------------------------------------------------------------------------
+    @staticmethod
+    def _ref_name(name: str) -> str:
+        if not isinstance(name, str) or not REF_NAME.match(name):
+            raise StoreError(f"run or pin name {name!r}: expected letters, digits, '_', '.' and '-' only")
+        return name
+
+    def ref_lock(self, kind: str, name: str):
+        """Lock one reference for a read-modify-write (two makes of one job merge, never overwrite)."""
+        return flock(self.locks / f"ref-{kind}-{self._ref_name(name)}.lock")
+
     def read_ref(self, kind: str, name: str) -> dict[str, Any] | None:
+        self._ref_name(name)
         try:
             return json.loads((self.refs / kind / f"{name}.json").read_bytes())
         except (FileNotFoundError, ValueError):
             return None
 
     def write_ref(self, kind: str, name: str, doc: dict[str, Any]) -> None:
+        self._ref_name(name)
         write_atomic(self.refs / kind / f"{name}.json", canonical_json(doc), self.objects.tmp)
 
     def iter_refs(self) -> Iterator[tuple[str, str, dict[str, Any]]]:
@@ -126,6 +172,8 @@ class ActionCache:
             d = self.refs / kind
             if d.exists():
                 for p in sorted(d.glob("*.json")):
+                    if not REF_NAME.match(p.stem):
+                        continue
                     doc = self.read_ref(kind, p.stem)
-                    if doc is not None:
+                    if isinstance(doc, dict):
                         yield kind, p.stem, doc

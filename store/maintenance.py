@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import fcntl
+import os
+import re
 import shutil
 import time
 from collections import defaultdict
 from dataclasses import dataclass, field
 
 from store import Store
-from store.objects import hash_file
+from store.objects import hash_file, is_digest
+
+TMP_NAME = re.compile(r"^(obj-|meta-|run-[0-9a-f]{12}-[0-9a-f]{8}$)")  # what ObjectStore/worker create in tmp/
 
 
 @dataclass
@@ -26,7 +31,14 @@ class VerifyReport:
 
 
 def verify(store: Store) -> VerifyReport:
-    """Re-hash every object; quarantine mismatches and drop entries that reference them."""
+    """Re-hash every object; quarantine mismatches and drop entries that reference them.
+
+    Holds the store lock exclusively, as gc does: it never races a make or a gc."""
+    with store.session_lock(exclusive=True):
+        return _verify(store)
+
+
+def _verify(store: Store) -> VerifyReport:
     rep = VerifyReport()
     bad: set[str] = set()
     for digest in list(store.objects.iter_digests()):
@@ -38,8 +50,8 @@ def verify(store: Store) -> VerifyReport:
     for key in list(store.actions.iter_keys()):
         rep.entries_checked += 1
         entry = store.actions.read(key)
-        if entry is None or entry.get("key") != key:
-            rep.broken_entries.append(f"{key} (unreadable entry)")
+        if not store.actions.valid(key, entry):
+            rep.broken_entries.append(f"{key} (unreadable or malformed entry)")
             store.actions.drop(key)
             continue
         out = entry["outputs"]
@@ -59,6 +71,7 @@ class GcReport:
     entries: list[str] = field(default_factory=list)
     objects: list[str] = field(default_factory=list)
     logs: list[str] = field(default_factory=list)
+    locks: list[str] = field(default_factory=list)
     bytes: int = 0
 
 
@@ -70,13 +83,21 @@ def _live_keys(store: Store) -> set[str]:
 
 
 def gc(store: Store, *, dry_run: bool = False, tmp_age_s: float = 3600.0) -> GcReport:
-    """Remove entries no run or pin references, then objects and logs nothing live references."""
+    """Remove entries no run or pin references, then objects and logs nothing live references.
+
+    Only what the store itself wrote is ever deleted: object files named by a digest in their shard,
+    logs and locks named by a task key, and temp files with the store's own prefixes; anything else
+    found in the folder is left alone. Call with the store lock held exclusively (`spinup store gc`)."""
+    if not store.exists():
+        from store.errors import StoreError
+
+        raise StoreError(f"no store at {store.root} (no FORMAT file): gc deletes nothing there")
     rep = GcReport()
     live = _live_keys(store)
     keep: set[str] = set()
     for key in list(store.actions.iter_keys()):
         entry = store.actions.read(key)
-        if key in live and entry is not None:
+        if key in live and store.actions.valid(key, entry):
             out = entry["outputs"]
             keep.add(out["manifest"])
             keep.update(m["digest"] for m in out["entries"].values())
@@ -94,7 +115,7 @@ def gc(store: Store, *, dry_run: bool = False, tmp_age_s: float = 3600.0) -> GcR
                 store.objects.remove(digest)
     if store.actions.logs.exists():
         for log in sorted(store.actions.logs.glob("*.log")):
-            if log.stem not in live:
+            if is_digest(log.stem) and log.is_file() and not log.is_symlink() and log.stem not in live:
                 rep.logs.append(log.name)
                 rep.bytes += log.stat().st_size
                 if not dry_run:
@@ -102,9 +123,28 @@ def gc(store: Store, *, dry_run: bool = False, tmp_age_s: float = 3600.0) -> GcR
     if not dry_run and store.objects.tmp.exists():
         cutoff = time.time() - tmp_age_s
         for p in store.objects.tmp.iterdir():
-            if p.stat().st_mtime < cutoff:
+            if TMP_NAME.match(p.name) and not p.is_symlink() and p.lstat().st_mtime < cutoff:
                 shutil.rmtree(p) if p.is_dir() else p.unlink()
+    if store.actions.locks.exists():
+        for lock in sorted(store.actions.locks.glob("*.lock")):
+            if is_digest(lock.stem) and lock.is_file() and not lock.is_symlink() and _unused(lock):
+                rep.locks.append(lock.name)
+                if not dry_run:
+                    lock.unlink()
     return rep
+
+
+def _unused(lock) -> bool:
+    """True when nobody holds the key lock `lock` (under gc's exclusive store lock, no make runs)."""
+    fd = os.open(lock, os.O_RDWR)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return False
+        return True
+    finally:
+        os.close(fd)
 
 
 def du(store: Store) -> list[tuple[str, int, int, int]]:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import tempfile
 from pathlib import Path
@@ -26,6 +27,55 @@ from store.errors import CorruptObjectError, StoreError
 CHUNK = 8 << 20
 SEALED_MTIME_NS = 1_000_000_000  # 1970-01-01T00:00:01Z: no ordinary write produces it
 Manifest = dict[str, dict[str, int | str]]  # relpath -> {"digest": hex, "size": bytes}
+DIGEST_RE = re.compile(r"^[0-9a-f]{32}$")
+
+
+def current_umask() -> int:
+    """Return this process's umask (read from /proc where possible: setting it is process-wide)."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except OSError:
+        pass
+    old = os.umask(0o022)
+    os.umask(old)
+    return old
+
+
+def object_mode(source_mode: int | None = None) -> int:
+    """Return the permission bits of a sealed object: read-only, as the umask allows (the owner can
+    always read), and never readable by anyone who could not read the source file."""
+    mode = (0o444 & ~current_umask()) | 0o400
+    if source_mode is not None:
+        mode &= source_mode | 0o400
+    return mode
+
+
+def is_digest(name: str) -> bool:
+    """True when `name` has the shape of an object name (32 lower-case hex digits)."""
+    return bool(DIGEST_RE.match(name))
+
+
+def check_relpath(rel: object) -> str:
+    """Return `rel` if it is a safe relative POSIX path inside a folder, else raise CorruptObjectError."""
+    if (not isinstance(rel, str) or not rel or "\0" in rel or "\\" in rel or rel.startswith("/")
+            or any(part in ("", ".", "..") for part in rel.split("/"))):
+        raise CorruptObjectError(f"manifest entry {rel!r} is not a plain relative path")
+    return rel
+
+
+def check_entries(entries: object) -> Manifest:
+    """Validate every entry of a manifest (path, digest, size); raise CorruptObjectError otherwise."""
+    if not isinstance(entries, dict):
+        raise CorruptObjectError("manifest entries are not a mapping")
+    for rel, meta in entries.items():
+        check_relpath(rel)
+        if (not isinstance(meta, dict) or not isinstance(meta.get("digest"), str) or not is_digest(meta["digest"])
+                or not isinstance(meta.get("size"), int) or isinstance(meta.get("size"), bool) or meta["size"] < 0):
+            raise CorruptObjectError(f"manifest entry {rel!r} has no valid digest and size")
+    return entries  # type: ignore[return-value]
 
 
 def hash_bytes(data: bytes) -> str:
@@ -60,6 +110,73 @@ def canonical_json(obj: object) -> bytes:
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), ensure_ascii=False).encode()
 
 
+def make_dirs(path: Path) -> None:
+    """Create `path` and its missing parents, fsyncing each new directory's entry in its parent."""
+    missing = []
+    p = path
+    while not p.exists():
+        missing.append(p)
+        p = p.parent
+    for d in reversed(missing):
+        try:
+            d.mkdir()
+        except FileExistsError:
+            continue
+        fsync_dir(d.parent)
+
+
+def _open_dir_nofollow(root: Path, parts: list[str], create: bool) -> int:
+    """Open root/parts... as a directory fd without following any symlink below `root`."""
+    fd = os.open(root, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        for part in parts:
+            if create:
+                try:
+                    os.mkdir(part, 0o777, dir_fd=fd)
+                except FileExistsError:
+                    pass
+            try:
+                nfd = os.open(part, os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW, dir_fd=fd)
+            except OSError as e:
+                raise StoreError(f"{root}: refusing to write through {part!r}, which is a symlink or not a "
+                                 f"folder ({e.strerror})") from None
+            os.close(fd)
+            fd = nfd
+        return fd
+    except BaseException:
+        os.close(fd)
+        raise
+
+
+def write_inside(root: Path, rel: str, src: Path, *, link: bool) -> Path:
+    """Place a hard link to (or an atomic copy of) `src` at root/rel, never outside `root` and never
+    through a symlink found under it; an existing file (or symlink) at root/rel is replaced."""
+    check_relpath(rel)
+    root.mkdir(parents=True, exist_ok=True)
+    *dirs, name = rel.split("/")
+    dfd = _open_dir_nofollow(root, dirs, create=True)
+    try:
+        tmp = f".{name}.spinup-{os.getpid()}-{os.urandom(4).hex()}"
+        if link:
+            os.link(src, tmp, dst_dir_fd=dfd)
+        else:
+            out = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o666, dir_fd=dfd)
+            try:
+                with open(src, "rb") as fin, os.fdopen(out, "wb", closefd=False) as fout:
+                    shutil.copyfileobj(fin, fout, CHUNK)
+                    fout.flush()
+                    os.fsync(out)
+            except BaseException:
+                os.close(out)
+                os.unlink(tmp, dir_fd=dfd)
+                raise
+            os.close(out)
+        os.replace(tmp, name, src_dir_fd=dfd, dst_dir_fd=dfd)
+    finally:
+        os.close(dfd)
+    return root / rel
+
+
 class ObjectStore:
     """Content-addressed files under ``<root>/objects`` with atomic, crash-safe publishing."""
 
@@ -88,14 +205,14 @@ class ObjectStore:
             return False
         return hash_file(p)[0] == digest
 
-    def _seal(self, tmp_path: Path, digest: str) -> Path:
+    def _seal(self, tmp_path: Path, digest: str, source_mode: int | None = None) -> Path:
         """Move a complete temp file into place as object `digest` (atomic, durable)."""
         dest = self.path(digest)
         if self.is_intact(digest, tmp_path.stat().st_size):
             tmp_path.unlink()
             return dest
-        dest.parent.mkdir(parents=True, exist_ok=True)
-        os.chmod(tmp_path, 0o444)
+        make_dirs(dest.parent)
+        os.chmod(tmp_path, object_mode(source_mode))
         os.utime(tmp_path, ns=(SEALED_MTIME_NS, SEALED_MTIME_NS))
         os.replace(tmp_path, dest)
         fsync_dir(dest.parent)
@@ -125,6 +242,7 @@ class ObjectStore:
         h = xxhash.xxh3_128()
         size = 0
         with open(src, "rb") as fin, os.fdopen(fd, "wb") as fout:
+            source_mode = os.fstat(fin.fileno()).st_mode & 0o777
             while chunk := fin.read(CHUNK):
                 h.update(chunk)
                 fout.write(chunk)
@@ -132,7 +250,7 @@ class ObjectStore:
             fout.flush()
             os.fsync(fout.fileno())
         digest = h.hexdigest()
-        self._seal(tmp, digest)
+        self._seal(tmp, digest, source_mode)
         return digest, size
 
     def read_bytes(self, digest: str) -> bytes:
@@ -151,10 +269,13 @@ class ObjectStore:
 
     def read_manifest(self, digest: str) -> Manifest:
         """Return the entries of manifest `digest` (checked)."""
-        doc = json.loads(self.read_bytes(digest))
-        if doc.get("kind") != "dir":
+        try:
+            doc = json.loads(self.read_bytes(digest))
+        except ValueError:
+            raise CorruptObjectError(f"object {digest} is not a directory manifest") from None
+        if not isinstance(doc, dict) or doc.get("kind") != "dir":
             raise CorruptObjectError(f"object {digest} is not a directory manifest")
-        return doc["entries"]
+        return check_entries(doc.get("entries"))
 
     def put_tree(self, directory: Path) -> tuple[str, Manifest]:
         """Publish every file under `directory`, then its manifest (last); return (digest, entries)."""
@@ -168,18 +289,17 @@ class ObjectStore:
         return self.put_manifest(entries), entries
 
     def materialize(self, entries: Mapping[str, Mapping[str, int | str]], dest: Path, *, link: bool = True) -> None:
-        """Lay out a manifest's files under `dest` (hard links, or copies), re-hashing each object first."""
+        """Lay out a manifest's files under `dest` (hard links, or copies), re-hashing each object first.
+
+        Every entry is validated first (a relative path with no ``..``, a digest-shaped name), and no
+        file is ever written outside `dest` or through a symlink found under it."""
+        check_entries(dict(entries))
         for rel, meta in entries.items():
             digest = str(meta["digest"])
             if not self.verify(digest):
                 self.quarantine(digest)
                 raise CorruptObjectError(f"object {digest} ({rel}) is missing or corrupt")
-            target = dest / rel
-            target.parent.mkdir(parents=True, exist_ok=True)
-            if link:
-                os.link(self.path(digest), target)
-            else:
-                shutil.copyfile(self.path(digest), target)
+            write_inside(dest, rel, self.path(digest), link=link)
 
     def quarantine(self, digest: str) -> Path | None:
         """Move object `digest` out of service into ``quarantine/``; return its new path."""
@@ -196,8 +316,11 @@ class ObjectStore:
         if not self.objects.exists():
             return
         for sub in sorted(self.objects.iterdir()):
+            if len(sub.name) != 2 or not sub.is_dir() or sub.is_symlink():
+                continue  # only shards and objects the store wrote: nothing else is ever touched
             for p in sorted(sub.iterdir()):
-                yield p.name
+                if is_digest(p.name) and p.name[:2] == sub.name and p.is_file() and not p.is_symlink():
+                    yield p.name
 
     def remove(self, digest: str) -> int:
         """Delete object `digest`; return the bytes freed."""

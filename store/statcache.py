@@ -1,8 +1,13 @@
-"""Remember (inode, mtime_ns, size) -> digest so unchanged large inputs are not re-hashed.
+"""Remember (inode, mtime_ns, ctime_ns, size) -> digest so unchanged large inputs are not re-hashed.
 
 Content digests stay the truth: a file whose stat differs is hashed again, and a file modified
 less than ``RACY_NS`` before it was recorded is never trusted (the "racy git" problem: a write in
-the same clock tick as the recording would leave its stat unchanged).
+the same clock tick as the recording would leave its stat unchanged). The ctime is part of the
+signature, as in git: a same-size rewrite that restores the mtime (``cp -p``, ``rsync -t``) still
+moves the ctime, which no user call can set back.
+
+The cache lives inside a store and is only written once that store exists (has its FORMAT file):
+a dry run against a folder that is not a store writes nothing there.
 """
 
 from __future__ import annotations
@@ -23,8 +28,11 @@ class StatCache:
     def __init__(self, db_path: Path):
         self.db_path = db_path
         self._conn: sqlite3.Connection | None = None
-        self._rows: dict[str, tuple[int, int, int, str]] | None = None
-        self._pending: list[tuple[str, int, int, int, str]] = []
+        self._rows: dict[str, tuple[int, int, int, int, str]] | None = None
+        self._pending: list[tuple[str, int, int, int, int, str]] = []
+
+    def _active(self) -> bool:
+        return (self.db_path.parent / "FORMAT").exists()
 
     def _db(self) -> sqlite3.Connection:
         if self._conn is None:
@@ -32,35 +40,35 @@ class StatCache:
             self._conn = sqlite3.connect(self.db_path, timeout=30, isolation_level=None)
             self._conn.execute("PRAGMA journal_mode=WAL")
             self._conn.execute(
-                "CREATE TABLE IF NOT EXISTS stats (path TEXT PRIMARY KEY, ino INTEGER, mtime_ns INTEGER,"
-                " size INTEGER, digest TEXT)"
+                "CREATE TABLE IF NOT EXISTS stats2 (path TEXT PRIMARY KEY, ino INTEGER, mtime_ns INTEGER,"
+                " ctime_ns INTEGER, size INTEGER, digest TEXT)"
             )
         return self._conn
 
-    def _load(self) -> dict[str, tuple[int, int, int, str]]:
-        if self._rows is None and not self.db_path.parent.exists():
+    def _load(self) -> dict[str, tuple[int, int, int, int, str]]:
+        if self._rows is None and not self._active():
             self._rows = {}  # no store yet (dry run, explain): hash, but create nothing
         if self._rows is None:
-            rows = self._db().execute("SELECT path, ino, mtime_ns, size, digest FROM stats").fetchall()
-            self._rows = {r[0]: (r[1], r[2], r[3], r[4]) for r in rows}
+            rows = self._db().execute("SELECT path, ino, mtime_ns, ctime_ns, size, digest FROM stats2").fetchall()
+            self._rows = {r[0]: (r[1], r[2], r[3], r[4], r[5]) for r in rows}
         return self._rows
 
     def digest(self, path: Path) -> tuple[str, int]:
         """Return (digest, size) of `path`, re-hashing only when its stat changed."""
         key = os.fspath(path)
         st = os.stat(key)
-        sig = (st.st_ino, st.st_mtime_ns, st.st_size)
+        sig = (st.st_ino, st.st_mtime_ns, st.st_ctime_ns, st.st_size)
         hit = self._load().get(key)
-        if hit is not None and hit[:3] == sig:
-            return hit[3], st.st_size
+        if hit is not None and hit[:4] == sig:
+            return hit[4], st.st_size
         digest, size = hash_file(path)
-        if time.time_ns() - st.st_mtime_ns > RACY_NS and size == st.st_size:
+        if time.time_ns() - max(st.st_mtime_ns, st.st_ctime_ns) > RACY_NS and size == st.st_size:
             self._rows[key] = (*sig, digest)  # type: ignore[index]
             self._pending.append((key, *sig, digest))
         return digest, size
 
     def flush(self) -> None:
         """Write newly learned digests to disk."""
-        if self._pending and self.db_path.parent.exists():
-            self._db().executemany("INSERT OR REPLACE INTO stats VALUES (?, ?, ?, ?, ?)", self._pending)
+        if self._pending and self._active():
+            self._db().executemany("INSERT OR REPLACE INTO stats2 VALUES (?, ?, ?, ?, ?, ?)", self._pending)
             self._pending.clear()

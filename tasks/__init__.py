@@ -9,8 +9,9 @@
     style/       §3.4       the two stylisation U-Nets, their training, inference and encoding
     synth/       synthetic training data: procedural bipeds, sphere tracing, pen strokes
     evaluation/  metrics and evaluation tasks; stages never import it
+    figures/     the paper's figures, composed from stage outputs; stages never import it
 
-Imports point one way: evaluation -> stages -> common/blender -> the engine (`spinup.task`).
+Imports point one way: evaluation, figures -> stages -> common/blender -> the engine (`spinup.task`).
 `STAGES` names every task and its module; workflows hand it to the engine, which imports a
 module only when one of its tasks is first needed.
 """
@@ -38,4 +39,11 @@ STAGES: dict[str, str] = {
     "eval_contour": "tasks.evaluation.eval_contour",
     "eval_geometry": "tasks.evaluation.eval_geometry",
     "score_contour_removal": "tasks.evaluation.score_contour_removal",
+    "fig_teaser": "tasks.figures.teaser",
+    "fig_line_kinds": "tasks.figures.contour_figures",
+    "fig_contour_removal": "tasks.figures.contour_figures",
+    "fig_mesh_stages": "tasks.figures.geometry_figures",
+    "fig_geometry_ablation": "tasks.figures.geometry_figures",
+    "fig_contour_ablation": "tasks.figures.style_figures",
+    "paper_index": "tasks.figures.paper_index",
 }

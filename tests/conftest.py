@@ -30,6 +30,19 @@ def spinup(*args: str, cwd: Path, check: bool | None = True, env: dict | None = 
     return p
 
 
+def tiny_job(root: Path) -> Path:
+    """Write job.toml under `root`: the tiny preset, example char1 (copied) and dab.bvh (as motion.bvh, "m")."""
+    import shutil
+
+    shutil.copytree(EXAMPLES / "characters" / "char1", root / "char1")
+    shutil.copy(EXAMPLES / "motions" / "dab.bvh", root / "motion.bvh")
+    (root / "job.toml").write_text(
+        'preset = "tiny"\n[[characters]]\nname = "char1"\ndrawing = "char1/texture.png"\n'
+        'mask = "char1/mask.png"\njoints = "char1/char_cfg.yaml"\n'
+        '[[motions]]\nname = "m"\nbvh = "motion.bvh"\n')
+    return root
+
+
 def statuses(report: Path) -> dict[tuple[str, str], str]:
     """Return {(task, target): status} from a --report file."""
     doc = json.loads(report.read_text())

@@ -8,7 +8,8 @@ Per character and motion: retarget;  and per camera: render -> stylize -> encode
 Targets:        CHAR (everything of one character), CHAR/MOTION, CHAR/MOTION/CAMERA
 
 [options]
-contour = "ffc"                      # or "baseline": the classical detector (paper's ablation)
+contour = "ffc"                      # or "baseline": the classical detector; "none": keep the outlines
+                                     # (the paper's ab1: the drawing goes to 3D with its lines baked in)
 contour_weights = "path/to/x.pt"     # default: the weights shipped in tasks/weights/
 perceptual_weights = "vgg19.pth"     # optional local VGG19 weights for the perceptual loss
 """
@@ -37,14 +38,16 @@ SHIPPED_WEIGHTS = Path(__file__).resolve().parents[1] / "tasks" / "weights" / "c
 class Options(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    contour: Literal["ffc", "baseline"] = Field("ffc", description="contour-line detector")
+    contour: Literal["ffc", "baseline", "none"] = Field("ffc", description="contour-line detector, or none")
     contour_weights: Path | None = Field(None, description="FFC weights file (default: the shipped one)")
     perceptual_weights: Path | None = Field(None, description="local VGG19 weights for the stylisation's perceptual "
                                             "loss (default: none; see train_texture's `perceptual`)")
 
 
-def contour_node(g: Graph, job: Job, opts: Options, ch: Character, prep: Node) -> Node:
-    """Add the contour detector the job asks for."""
+def contour_node(g: Graph, job: Job, opts: Options, ch: Character, prep: Node) -> Node | None:
+    """Add the contour detector the job asks for (None: no contour removal)."""
+    if opts.contour == "none":
+        return None
     if opts.contour == "baseline":
         return g.add("contour_mask_baseline", ch.name, job.params_for("contour_mask_baseline", ch.params),
                      prepared=prep)
@@ -70,14 +73,15 @@ def image_chain(g: Graph, job: Job, opts: Options, i: int, ch: Character) -> tup
 
 
 def geometry(g: Graph, job: Job, ch: Character, prep: Node, inp: Node, target: str, *, cut: bool = True,
-             thin: bool = True) -> Node:
-    """Add coarse shape, front-view cutting, thinning and colouring; return the coloured mesh's node."""
+             thin: bool = True, shape: Node | None = None) -> Node:
+    """Add coarse shape (unless `shape` is given), front-view cutting, thinning and colouring; return the
+    coloured mesh's node. The cut mesh is shared by every variant of one coarse shape."""
     def params(task: str, **fixed) -> object:
         return job.params_for(task, ch.params, {task: fixed} if fixed else {})
 
-    shape = g.nodes.get(f"{ch.name}:coarse_shape") or g.add(
+    shape = shape or g.nodes.get(f"{ch.name}:coarse_shape") or g.add(
         "coarse_shape", ch.name, params("coarse_shape"), prepared=prep, inpainted=inp)
-    cut_target = ch.name if cut else target
+    cut_target = shape.target if cut else target
     mesh = g.nodes.get(f"{cut_target}:cut") or g.add("cut", cut_target, params("cut", enabled=cut),
                                                     prepared=prep, shape=shape)
     if thin:

@@ -215,8 +215,50 @@ def export(path: Path, fmt: str, animated: bool) -> None:
             bpy.ops.export_scene.gltf(filepath=str(path), export_format="GLB", export_animations=animated,
                                       export_vertex_color="ACTIVE", export_skins=True, export_yup=True)
         else:
-            bpy.ops.export_scene.fbx(filepath=str(path), bake_anim=animated, add_leaf_bones=False,
-                                     use_armature_deform_only=True)
+            with _reproducible_fbx():
+                bpy.ops.export_scene.fbx(filepath=str(path), bake_anim=animated, add_leaf_bones=False,
+                                         use_armature_deform_only=True)
+
+
+@contextlib.contextmanager
+def _reproducible_fbx() -> Iterator[None]:
+    """Make Blender's FBX writer give the same bytes for the same scene in every process, for the block.
+
+    The exporter has no option for it: it stamps datetime.now() into the header, derives object ids
+    from hash(str) and orders some animation curves by iterating sets of objects hashed by name, and
+    PYTHONHASHSEED salts hash(str) per process. Identical bytes let early cut-off fire.
+    """
+    import datetime
+    import hashlib
+    import importlib
+
+    utils = importlib.import_module("io_scene_fbx.fbx_utils")
+    writer = importlib.import_module("io_scene_fbx.export_fbx_bin")
+    key_to_uuid, header = utils._key_to_uuid, writer.fbx_header_elements
+    # the root's CreationTime is already this fixed value (encode_bin._TIME_ID)
+    stamp = datetime.datetime(1970, 1, 1, 10, 0, 0)
+
+    wrapper = utils.ObjectWrapper
+    wrapper_hash = wrapper.__hash__
+
+    def digest(key) -> int:
+        return int.from_bytes(hashlib.blake2b(repr(key).encode(), digest_size=8).digest(), "little") >> 1
+
+    def stable_uuid(uuids, key):
+        if not (isinstance(key, int) and 0 <= key < 2 ** 63):  # keys are strings or tuples of strings
+            key = digest(key)
+        return key_to_uuid(uuids, key)
+
+    # ids dodge ones handed out earlier in the process: start empty so earlier exports change nothing
+    utils._keys_to_uuids.clear()
+    utils._uuids_to_keys.clear()
+    utils._key_to_uuid = stable_uuid
+    wrapper.__hash__ = lambda self: digest(self.key)
+    writer.fbx_header_elements = lambda root, scene_data, time=None: header(root, scene_data, stamp)
+    try:
+        yield
+    finally:
+        utils._key_to_uuid, wrapper.__hash__, writer.fbx_header_elements = key_to_uuid, wrapper_hash, header
 
 
 def import_rig(path: Path) -> dict:

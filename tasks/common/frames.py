@@ -116,7 +116,9 @@ def on_white(frame: Frame) -> np.ndarray:
     """(S, S, 3) uint8 colour of a frame over a white background."""
     import numpy as np
 
-    return np.where(frame.mask[..., None], frame.color, 255).astype(np.uint8)
+    from tasks.common.raster import composite_over_white
+
+    return composite_over_white(frame.color, frame.mask.astype(np.uint8) * 255)
 
 
 def write_gif(path: Path, frames: list, fps: float, size: int | None = None) -> None:

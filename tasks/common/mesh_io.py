@@ -90,6 +90,8 @@ def read_ply(path: Path, role: str = "mesh") -> tuple[np.ndarray, np.ndarray, np
     for ln in head:
         w = ln.split()
         if w[:1] == ["element"]:
+            if len(w) < 3 or not w[2].isdigit() or int(w[2]) > len(data):  # each element takes at least a byte
+                raise InputError(f"{role}: {path} has a malformed PLY header line {ln[:40]!r}; expected a triangle mesh")
             elems.append((w[1], int(w[2]), []))
         elif w[:1] == ["property"] and elems:
             elems[-1][2].append(tuple(w[1:]))
@@ -120,9 +122,11 @@ def _ply_body(body: bytes, fmt: str, elems: list) -> dict:
     pos = 0
     for name, count, props in elems:
         if fmt == "ascii":
-            lines = [next(rows).split() for _ in range(count)]
-            if props and props[0][0] == "list":
-                out[name] = np.array([[int(x) for x in ln[1:4]] for ln in lines if int(ln[0]) == 3], np.int64)
+            lines = [next(rows, "").split() for _ in range(count)]
+            if props and props[0][0] == "list":  # triangles only, as in the binary path: never dropped
+                if any(not ln or int(ln[0]) != 3 or len(ln) != 4 for ln in lines):
+                    raise ValueError("only triangle faces are supported")
+                out[name] = np.array([[int(x) for x in ln[1:4]] for ln in lines], np.int64).reshape(-1, 3)
             else:
                 arr = np.array(lines, np.float64).reshape(count, len(props))
                 out[name] = {p[-1]: arr[:, i] for i, p in enumerate(props)}

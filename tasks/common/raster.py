@@ -15,6 +15,57 @@ if TYPE_CHECKING:
     import numpy as np
 
 _MAGIC = {b"\x89PNG\r\n\x1a\n": "PNG", b"\xff\xd8\xff": "JPEG"}
+MAX_PIXELS = 40_000_000  # default decode limit (an 8000 x 5000 scan); SPINUP_MAX_PIXELS overrides it
+
+
+def max_pixels() -> int:
+    """Return the largest image (width x height) any task decodes: $SPINUP_MAX_PIXELS or MAX_PIXELS."""
+    import os
+
+    try:
+        return max(1, int(os.environ.get("SPINUP_MAX_PIXELS") or MAX_PIXELS))
+    except ValueError:
+        return MAX_PIXELS
+
+
+def header_size(data: bytes) -> tuple[int, int] | None:
+    """Return (width, height) from a PNG's IHDR or a JPEG's SOF marker without decoding, or None."""
+    if data.startswith(b"\x89PNG\r\n\x1a\n"):
+        if len(data) >= 24 and data[12:16] == b"IHDR":
+            return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+        return None
+    if data.startswith(b"\xff\xd8"):
+        i = 2
+        while i + 9 < len(data):
+            if data[i] != 0xFF:
+                return None
+            marker = data[i + 1]
+            if marker == 0xFF:  # fill byte
+                i += 1
+                continue
+            if marker in (0x01, *range(0xD0, 0xD8)):  # standalone markers
+                i += 2
+                continue
+            length = int.from_bytes(data[i + 2:i + 4], "big")
+            if 0xC0 <= marker <= 0xCF and marker not in (0xC4, 0xC8, 0xCC):
+                return int.from_bytes(data[i + 7:i + 9], "big"), int.from_bytes(data[i + 5:i + 7], "big")
+            if length < 2:
+                return None
+            i += 2 + length
+    return None
+
+
+def check_pixels(data: bytes, role: str, path: Path) -> None:
+    """Refuse an image whose header declares more than `max_pixels()` pixels, before it is decoded."""
+    size = header_size(data)
+    limit = max_pixels()
+    if size is None:  # no size we can check: a decoder that resyncs past the damage could allocate anything
+        raise InputError(f"{role}: {path} holds a damaged {_sniff(data) or 'image'} header (no readable size); "
+                         "expected a PNG or JPEG image")
+    if size[0] * size[1] > limit:
+        w, h = size
+        raise InputError(f"{role}: {path} is {w}x{h} pixels ({w * h / 1e6:.1f} MP), over the limit of "
+                         f"{limit / 1e6:.1f} MP; set SPINUP_MAX_PIXELS to raise it, or scale the image down")
 
 
 def _read_bytes(path: Path, role: str) -> bytes:
@@ -44,12 +95,13 @@ def _decode(data: bytes, role: str, path: Path) -> np.ndarray:
     import numpy as np
 
     kind = _sniff(data)
+    if kind is not None:
+        check_pixels(data, role, path)
     # JPEG: IMREAD_COLOR applies the EXIF orientation phones write; PNG: keep alpha and bit depth.
     flags = cv2.IMREAD_COLOR if kind == "JPEG" else cv2.IMREAD_UNCHANGED
     img = cv2.imdecode(np.frombuffer(data, np.uint8), flags)
     if img is None or img.size == 0:
-        head = data[:12]
-        seen = f"a damaged {kind} file" if kind else f"data starting with {head!r}"
+        seen = f"a damaged {kind} file" if kind else "data that is not an image"  # never echo its bytes
         raise InputError(f"{role}: {path} holds {seen}; expected a PNG or JPEG image")
     if img.dtype == np.uint16:
         img = (img >> 8).astype(np.uint8)
@@ -123,12 +175,13 @@ def write_png(path: Path, img: np.ndarray) -> None:
     Path(path).write_bytes(buf.tobytes())
 
 
-def composite_over_white(rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
-    """Blend (H, W, 3) uint8 RGB over white with (H, W) uint8 alpha; returns (H, W, 3) uint8."""
+def composite_over_white(rgb: np.ndarray, alpha: np.ndarray, background: tuple[int, int, int] = (255, 255, 255)
+                         ) -> np.ndarray:
+    """Blend (H, W, 3) uint8 RGB over white (or 8-bit RGB `background`) with (H, W) uint8 alpha; returns (H, W, 3) uint8."""
     import numpy as np
 
     a = alpha.astype(np.float32)[:, :, None] / 255.0
-    out = rgb.astype(np.float32) * a + 255.0 * (1.0 - a)
+    out = rgb.astype(np.float32) * a + np.asarray(background, np.float32) * (1.0 - a)
     return np.clip(np.rint(out), 0, 255).astype(np.uint8)
 
 

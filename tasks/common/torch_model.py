@@ -1,7 +1,8 @@
-"""Load the networks' weights files and size torch's thread pool: what every torch stage shares.
+"""Get the networks ready to run: load a weights file, fold batch norms for inference, size torch's threads.
 
-A weights file is {"format", "config", "state_dict"} as train_contour, train_texture and
-train_outline write it. Bad files raise InputError with one line: what was seen, what was expected.
+What every torch stage shares. A weights file is {"format", "config", "state_dict"} as
+train_contour, train_texture and train_outline write it. Bad files raise InputError with one line:
+what was seen, what was expected.
 """
 
 from __future__ import annotations
@@ -57,3 +58,23 @@ def load_network(path: Path, role: str, fmt: str, what: str, expected: str, buil
         why = str(e).replace("\n", " ")[:160]
         raise InputError(f"{role}: {path} does not match its config ({why}); {expected}") from None
     return model, doc
+
+
+def fold_batch_norms(model, convs: tuple[type, ...] = ()):
+    """Fold each conv → BatchNorm2d pair of an nn.Sequential in `model` into the conv; returns it in eval mode.
+
+    Conv2d and ConvTranspose2d fold, and any `convs` types with a (C_out, ...) `weight` and `bias` (the
+    RIC conv); a norm after something else (e.g. a sum of convs) stays. Changes `model` in place."""
+    import torch
+    from torch import nn
+    from torch.nn.utils.fusion import fuse_conv_bn_eval
+
+    model.eval()
+    with torch.no_grad():
+        for seq in [m for m in model.modules() if isinstance(m, nn.Sequential)]:
+            for i in range(len(seq) - 1):
+                conv, bn = seq[i], seq[i + 1]
+                if isinstance(conv, (nn.Conv2d, nn.ConvTranspose2d, *convs)) and isinstance(bn, nn.BatchNorm2d):
+                    seq[i] = fuse_conv_bn_eval(conv, bn, transpose=isinstance(conv, nn.ConvTranspose2d))
+                    seq[i + 1] = nn.Identity()
+    return model

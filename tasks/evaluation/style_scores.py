@@ -1,6 +1,6 @@
 """Scores of the stylisation stage: masked PSNR/SSIM against the drawing and temporal flicker.
 
-Array-in/array-out functions used by `spinup eval style` (spinup.evaluate); no task of their own.
+Array-in/array-out functions used by `spinup eval style` (workflows/evaluate.py); no task of their own.
 """
 
 from __future__ import annotations

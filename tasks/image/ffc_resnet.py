@@ -156,31 +156,11 @@ def n_parameters(model) -> int:
     return sum(p.numel() for p in model.parameters() if p.requires_grad)
 
 
-def _fold(conv, bn) -> None:
-    """Fold eval-mode batch norm `bn` into the preceding (transposed) conv's weight and bias, in place."""
-    import torch
-    from torch import nn
-
-    scale = bn.weight / torch.sqrt(bn.running_var + bn.eps)
-    axis = (1, -1, 1, 1) if isinstance(conv, nn.ConvTranspose2d) else (-1, 1, 1, 1)  # where C_out lies
-    conv.weight = nn.Parameter(conv.weight * scale.view(axis))
-    bias = conv.bias if conv.bias is not None else torch.zeros_like(bn.running_mean)
-    conv.bias = nn.Parameter((bias - bn.running_mean) * scale + bn.bias)
-
-
 def fuse_for_inference(model):
     """Fold every Conv→BN pair of `model` (set to eval) into the conv; BN after a sum of convs stays. Returns it."""
-    import torch
-    from torch import nn
+    from tasks.common.torch_model import fold_batch_norms
 
-    model.eval()
-    with torch.no_grad():
-        for seq in [m for m in model.modules() if isinstance(m, nn.Sequential)]:
-            for i in range(len(seq) - 1):
-                if isinstance(seq[i], (nn.Conv2d, nn.ConvTranspose2d)) and isinstance(seq[i + 1], nn.BatchNorm2d):
-                    _fold(seq[i], seq[i + 1])
-                    seq[i + 1] = nn.Identity()
-    return model
+    return fold_batch_norms(model)
 
 
 def to_input(rgb, mask):

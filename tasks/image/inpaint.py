@@ -76,14 +76,19 @@ def read_contour(path: Path, size: tuple[int, int]) -> np.ndarray:
 
 
 @task(
-    params=InpaintParams, inputs=("prepared", "contour"), outputs=("inpainted.png", "inpaint_mask.png", "overlay.png"),
+    params=InpaintParams, inputs=("prepared",), optional=("contour",),
+    outputs=("inpainted.png", "inpaint_mask.png", "overlay.png"),
     libraries=("numpy", "opencv-contrib-python-headless"),
 )
-def inpaint(ctx: TaskContext, params: InpaintParams, prepared: Path, contour: Path) -> None:
-    """Write the contour-free drawing I_inpaint, its mask M_inpaint (0/255) and an overlay into ctx.out."""
+def inpaint(ctx: TaskContext, params: InpaintParams, prepared: Path, contour: Path | None = None) -> None:
+    """Write the contour-free drawing I_inpaint, its mask M_inpaint (0/255) and an overlay into ctx.out.
+
+    Without `contour` no line is removed: the drawing goes on with its outlines (the paper's ab1)."""
+    import numpy as np
+
     rgb, mask = read_prepared(prepared)
     h, w = mask.shape
-    mc = read_contour(Path(contour) / "contour_mask.png", (w, h))
+    mc = read_contour(Path(contour) / "contour_mask.png", (w, h)) if contour is not None else np.zeros_like(mask)
     k = max(h, w) / REFERENCE_SIDE
     result, m_in = remove_contours(rgb, mask, mc, params.dilate * k, params.radius * k)
     write_png(ctx.out / "inpainted.png", result)

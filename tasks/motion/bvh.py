@@ -31,6 +31,28 @@ _CHANNEL_BY_LOWER = {c.lower(): c for c in CHANNEL_NAMES}
 _TOKEN_RE = re.compile(r"[{}]|[^\s{}]+")
 _FRAMES_RE = re.compile(r"^\s*frames\s*:\s*(\S*)\s*$", re.I)
 _FRAME_TIME_RE = re.compile(r"^\s*frame\s+time\s*:\s*(\S*)\s*$", re.I)
+# Bounds on what a BVH may ask of memory and time (each overridable by an environment variable).
+MAX_BYTES = 64 << 20  # SPINUP_MAX_BVH_BYTES: a 10 000-frame, 60-channel capture is about 6 MB
+MAX_FRAMES = 500_000  # SPINUP_MAX_BVH_FRAMES: over an hour at 120 fps
+MAX_DEPTH = 200  # joints nested deeper than this are refused (the parser recurses once per level)
+
+
+def limit(name: str, default: int) -> int:
+    """Return the limit $`name` (a positive integer) or `default`."""
+    import os
+
+    try:
+        return max(1, int(os.environ.get(name) or default))
+    except ValueError:
+        return default
+
+
+def check_size(size: int) -> None:
+    """Refuse a BVH of `size` bytes over the byte limit, before it is read."""
+    cap = limit("SPINUP_MAX_BVH_BYTES", MAX_BYTES)
+    if size > cap:
+        raise _fail(f"the file is {size / 1e6:.1f} MB, over the limit of {cap / 1e6:.1f} MB; "
+                    "set SPINUP_MAX_BVH_BYTES to raise it, or cut the motion shorter")
 
 
 def _show(s: str, limit: int = 40) -> str:
@@ -195,6 +217,7 @@ class _HierarchyParser:
         self.end_offsets: list[tuple[float, float, float]] = []
         self.seen: dict[str, int] = {}
         self.stack: list[str] = []  # what each open '{' belongs to, for truncation messages
+        self.depth = 0
 
     # -- helpers
     def truncated(self) -> InputError:
@@ -254,6 +277,15 @@ class _HierarchyParser:
 
     # -- grammar
     def joint(self, parent: int, keyword: str) -> None:
+        self.depth += 1
+        if self.depth > MAX_DEPTH:
+            raise _fail(f"line {self.cur.line}: joints nested more than {MAX_DEPTH} levels deep")
+        try:
+            self._joint(parent, keyword)
+        finally:
+            self.depth -= 1
+
+    def _joint(self, parent: int, keyword: str) -> None:
         cur = self.cur
         kw_line = cur.line
         name_toks: list[str] = []
@@ -367,6 +399,7 @@ def parse_bvh(data: bytes | str) -> Bvh:
     """Parse the bytes (or text) of a BVH file; raise a one-line InputError if it is not a valid one."""
     import numpy as np
 
+    check_size(len(data.encode("utf-8", "replace") if isinstance(data, str) else data))
     text = _decode(data)
     lines = text.splitlines()
     if not any(line.strip() for line in lines):
@@ -403,6 +436,10 @@ def parse_bvh(data: bytes | str) -> Bvh:
     if cur.rest_of_line():
         raise _fail(f"line {cur.line}: unexpected text after 'MOTION'")
     n_frames, frame_time, row_start = _motion_header(lines, cur.li + 1, cur.cut_mid_token)
+    cap = limit("SPINUP_MAX_BVH_FRAMES", MAX_FRAMES)
+    if n_frames > cap:
+        raise _fail(f"'Frames: {n_frames}' is over the limit of {cap} frames; set SPINUP_MAX_BVH_FRAMES "
+                    "to raise it, or cut the motion shorter")
 
     names, channels = hp.names, hp.channels
     n_ch = sum(len(c) for c in channels)

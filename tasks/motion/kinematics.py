@@ -1,6 +1,6 @@
-"""Skeleton kinematics as array functions: w-first quaternions and forward kinematics.
+"""Skeleton kinematics as array functions: world poses, End Sites and the rest pose from local joints.
 
-* Quaternions are ``(w, x, y, z)``, scalar first, unit length.
+* Rotations are w-first unit quaternions ``(w, x, y, z)`` (math: tasks.motion.quaternions).
 * World pose: ``pos[j] = pos[p] + Rw[p] @ t[j]`` and ``Rw[j] = Rw[p] @ R[j]`` for parent ``p``;
   joints are in depth-first order, so ``parents[j] < j`` and the root's parent is -1.
 
@@ -11,47 +11,10 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from tasks.motion.quaternions import quat_mul, quat_rotate
+
 if TYPE_CHECKING:  # pragma: no cover
     import numpy as np
-
-
-def quat_mul(a: "np.ndarray", b: "np.ndarray") -> "np.ndarray":
-    """Hamilton product of (..., 4) w-first quaternions, broadcasting."""
-    import numpy as np
-
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack([
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    ], axis=-1)
-
-
-def quat_rotate(q: "np.ndarray", v: "np.ndarray") -> "np.ndarray":
-    """Rotate (..., 3) vectors v by (..., 4) w-first unit quaternions q, broadcasting."""
-    import numpy as np
-
-    w = q[..., :1]
-    u = q[..., 1:]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
-
-
-def quat_to_matrix(q: "np.ndarray") -> "np.ndarray":
-    """(..., 4) w-first unit quaternions -> (..., 3, 3) rotation matrices."""
-    import numpy as np
-
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
-
-
-# ----------------------------------------------------------------------------- kinematics
 
 
 def forward_kinematics(parents, rotations, translations) -> tuple["np.ndarray", "np.ndarray"]:

@@ -25,7 +25,8 @@ from pathlib import Path
 
 from spinup.errors import InputError
 from spinup.task import Field, Params, TaskContext, task
-from tasks.motion.bvh import Bvh, guess_up_axis, parse_bvh
+from tasks.common.npz import write_npz
+from tasks.motion.bvh import Bvh, check_size, guess_up_axis, parse_bvh
 
 SKELETON_FORMAT = "spinup.skeleton/1"
 
@@ -128,23 +129,6 @@ def skeleton_summary(bvh: Bvh, start: int, stop: int) -> dict:
     }
 
 
-def save_npz(path: Path, arrays: dict) -> None:
-    """np.savez, but byte-for-byte reproducible: sorted members, fixed timestamps, no compression."""
-    import io
-    import zipfile
-
-    import numpy as np
-
-    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_STORED) as zf:
-        for key in sorted(arrays):
-            buf = io.BytesIO()
-            np.lib.format.write_array(buf, np.asarray(arrays[key], order="C"), allow_pickle=False)
-            info = zipfile.ZipInfo(f"{key}.npy", date_time=(1980, 1, 1, 0, 0, 0))
-            info.create_system = 3
-            info.external_attr = 0o644 << 16
-            zf.writestr(info, buf.getvalue(), compress_type=zipfile.ZIP_STORED)
-
-
 def load_motion(path: Path) -> dict:
     """Read a read_motion output (its directory or its motion.npz) into {name: array}, keys as above."""
     import numpy as np
@@ -166,6 +150,7 @@ def read_motion(ctx: TaskContext, params: ReadMotionParams, bvh: Path) -> None:
     """Parse the BVH, keep frames [start, end), write motion.npz and skeleton.json."""
     src = _bvh_file(Path(bvh))
     try:
+        check_size(src.stat().st_size)  # before reading: a huge file is refused, not loaded
         data = src.read_bytes()
     except OSError as e:
         raise InputError(f"bvh: cannot read the input file ({e.strerror or e})") from None
@@ -176,7 +161,7 @@ def read_motion(ctx: TaskContext, params: ReadMotionParams, bvh: Path) -> None:
     arrays = motion_arrays(parsed, start, stop)
     out = Path(ctx.out)
     out.mkdir(parents=True, exist_ok=True)
-    save_npz(out / "motion.npz", arrays)
+    write_npz(out / "motion.npz", **arrays)
     ctx.report(2, 3, "write")
     text = json.dumps(skeleton_summary(parsed, start, stop), indent=2, sort_keys=True, allow_nan=False)
     (out / "skeleton.json").write_text(text + "\n", encoding="utf-8")

@@ -37,17 +37,13 @@ def pose_basis(world: np.ndarray, rest_rot: np.ndarray, parents: list[int]) -> n
     """Blender pose quaternions (F, B, 4) from (F, B, 4) world deltas and (B, 3, 3) rest rotations."""
     import numpy as np
 
-    from scipy.spatial.transform import Rotation
-
-    from tasks.motion.kinematics import quat_to_matrix
-    from tasks.motion.retarget_solve import continuous
+    from tasks.motion.quaternions import continuous, matrix_to_quat, quat_to_matrix
 
     d = quat_to_matrix(world)  # (F, B, 3, 3)
     dp = np.stack([d[:, p] if p >= 0 else np.broadcast_to(np.eye(3), d[:, 0].shape) for p in parents], 1)
     rt = np.swapaxes(rest_rot, -1, -2)
     basis = rt[None] @ np.swapaxes(dp, -1, -2) @ d @ rest_rot[None]
-    q = Rotation.from_matrix(basis.reshape(-1, 3, 3)).as_quat(scalar_first=True).reshape(basis.shape[:-2] + (4,))
-    return continuous(q)  # one hemisphere per bone: Blender's linear keys never flip through 180°
+    return continuous(matrix_to_quat(basis))  # one hemisphere per bone: Blender's linear keys never flip through 180°
 
 
 def measured_consistency(arm_ob, names: list[str], src_dirs: np.ndarray, mapped: np.ndarray) -> dict:
@@ -55,7 +51,7 @@ def measured_consistency(arm_ob, names: list[str], src_dirs: np.ndarray, mapped:
     import numpy as np
 
     from tasks.blender.bpy_scene import posed_bones
-    from tasks.motion.retarget_solve import consistency
+    from tasks.motion.consistency import consistency
 
     ht = [posed_bones(arm_ob, names, f) for f in range(src_dirs.shape[0])]
     heads = np.stack([h for h, _ in ht])
@@ -66,7 +62,7 @@ def measured_consistency(arm_ob, names: list[str], src_dirs: np.ndarray, mapped:
 @task(
     params=RetargetParams, inputs=("rig", "motion", "mesh"), optional=("mapping",),
     outputs=("animation.npz", "consistency.json", "animated.glb", "animated.fbx"),
-    libraries=("numpy", "scipy", "bpy"),
+    libraries=("numpy", "bpy"),
 )
 def retarget(ctx: TaskContext, params: RetargetParams, rig: Path, motion: Path, mesh: Path,
              mapping: Path | None = None) -> None:
@@ -75,8 +71,9 @@ def retarget(ctx: TaskContext, params: RetargetParams, rig: Path, motion: Path, 
 
     from tasks.blender import bpy_scene
     from tasks.common.mesh_io import read_ply
-    from tasks.motion.rig import load_rig
+    from tasks.common.npz import write_npz
     from tasks.motion.retarget_solve import retarget as solve
+    from tasks.motion.rig_format import load_rig
     from tasks.motion.skeleton_map import load_mapping
 
     doc, idx, wt = load_rig(rig)
@@ -98,8 +95,8 @@ def retarget(ctx: TaskContext, params: RetargetParams, rig: Path, motion: Path, 
     score.update(table=res.table, mapping=res.mapping, scale=res.scale, fps=params.fps,
                  solve_overall=res.consistency.get("overall"))
     (ctx.out / "consistency.json").write_text(json.dumps(score, indent=2) + "\n", encoding="utf-8")
-    np.savez_compressed(ctx.out / "animation.npz", bones=np.array(names), basis=basis, root_location=root,
-                        world=world, hips=res.hips, times=res.times, fps=np.float64(params.fps))
+    write_npz(ctx.out / "animation.npz", bones=np.array(names), basis=basis, root_location=root,
+              world=world, hips=res.hips, times=res.times, fps=np.float64(params.fps))
     verts, faces, colors = read_ply(Path(mesh) / "mesh.ply", "mesh/mesh.ply")
     ob = bpy_scene.add_mesh("character", verts, faces, {"color": colors / 255.0}, "color")
     bpy_scene.bind(ob, arm, names, idx, wt)

@@ -19,15 +19,15 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Mapping
 
 from spinup.errors import InputError
-from tasks.motion.kinematics import end_site_positions, forward_kinematics, quat_mul, quat_rotate, rest_pose
+from tasks.motion.consistency import consistency
+from tasks.motion.kinematics import end_site_positions, forward_kinematics, rest_pose
+from tasks.motion.quaternions import continuous, matrix_to_quat, quat_between, quat_conj, quat_mul, quat_rotate, slerp, unit
 from tasks.motion.skeleton_map import REQUIRED, map_skeleton, source_ends
 
 if TYPE_CHECKING:  # pragma: no cover
     import numpy as np
 
 _FEET = ("LeftFoot", "LeftToeBase", "RightFoot", "RightToeBase")
-_GROUPS = (("arms", ("Shoulder", "Arm", "Hand")), ("legs", ("UpLeg", "Leg", "Foot", "Toe")),
-           ("head", ("Head",)), ("spine", ("Hips", "Spine", "Neck")))
 
 
 @dataclass(frozen=True)
@@ -38,7 +38,7 @@ class Retargeted:
     hips (F, 3) posed Hips head, px; src_dirs (F, B, 3) aligned unit source directions (NaN where
     unmapped); mapped (B,) bool; heads / tails (F, B, 3) posed target bones, px; scale px per source
     unit; mapping {target bone: source joint}; table: which mapping table was used; axes (3, 3) M;
-    consistency: see ``consistency``.
+    consistency: tasks.motion.consistency.consistency of the solve.
     """
 
     bones: tuple[str, ...]
@@ -55,79 +55,6 @@ class Retargeted:
     axes: "np.ndarray"
     consistency: dict
     fps: float
-
-
-# ----------------------------------------------------------------------------- small rotation helpers
-
-
-def _unit(v: "np.ndarray") -> "np.ndarray":
-    import numpy as np
-
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
-    return v / np.where(n > 0, n, 1.0)
-
-
-def quat_between(a: "np.ndarray", b: "np.ndarray") -> "np.ndarray":
-    """Minimal rotations (..., 4) taking directions a (..., 3) to b (..., 3); 180° turns pick a perpendicular axis."""
-    import numpy as np
-
-    a, b = np.broadcast_arrays(_unit(np.asarray(a, float)), _unit(np.asarray(b, float)))
-    q = np.concatenate([1.0 + np.sum(a * b, axis=-1, keepdims=True), np.cross(a, b)], axis=-1)
-    anti = np.linalg.norm(q, axis=-1) < 1e-9
-    if np.any(anti):
-        aa = a[anti]
-        perp = np.cross(aa, np.where(np.abs(aa[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]]))
-        q[anti] = np.concatenate([np.zeros((len(aa), 1)), perp], axis=-1)
-    return _unit(q)
-
-
-def matrix_to_quat(m: "np.ndarray") -> "np.ndarray":
-    """(3, 3) rotation matrix -> (4,) w-first unit quaternion (Shepperd's method: divide by the largest term)."""
-    import numpy as np
-
-    m = np.asarray(m, float)
-    c = [1 + m[0, 0] + m[1, 1] + m[2, 2], 1 + m[0, 0] - m[1, 1] - m[2, 2],
-         1 - m[0, 0] + m[1, 1] - m[2, 2], 1 - m[0, 0] - m[1, 1] + m[2, 2]]
-    k = int(np.argmax(c))
-    r = np.sqrt(c[k]) / 2
-    f = 1 / (4 * r)
-    d = (m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1])  # 4 w x, 4 w y, 4 w z
-    s = (m[0, 1] + m[1, 0], m[0, 2] + m[2, 0], m[1, 2] + m[2, 1])  # 4 x y, 4 x z, 4 y z
-    q = [(r, d[0] * f, d[1] * f, d[2] * f), (d[0] * f, r, s[0] * f, s[1] * f),
-         (d[1] * f, s[0] * f, r, s[2] * f), (d[2] * f, s[1] * f, s[2] * f, r)][k]
-    q = np.array(q)
-    return _unit(q if q[0] >= 0 else -q)
-
-
-def _conj(q: "np.ndarray") -> "np.ndarray":
-    return q * [1.0, -1.0, -1.0, -1.0]
-
-
-def slerp(q0: "np.ndarray", q1: "np.ndarray", w: "np.ndarray") -> "np.ndarray":
-    """Spherical interpolation of (..., 4) quaternions with weights w (...,) in [0, 1]."""
-    import numpy as np
-
-    w = np.asarray(w, float)[..., None]
-    dot = np.sum(q0 * q1, axis=-1, keepdims=True)
-    q1 = np.where(dot < 0, -q1, q1)
-    dot = np.clip(np.abs(dot), 0.0, 1.0)
-    theta = np.arccos(dot)
-    sin = np.sin(theta)
-    small = sin < 1e-6
-    a = np.where(small, 1.0 - w, np.sin((1.0 - w) * theta) / np.where(small, 1.0, sin))
-    b = np.where(small, w, np.sin(w * theta) / np.where(small, 1.0, sin))
-    return _unit(a * q0 + b * q1)
-
-
-def continuous(q: "np.ndarray") -> "np.ndarray":
-    """Flip signs along axis 0 of (F, ..., 4) so consecutive quaternions agree (w >= 0 at frame 0)."""
-    import numpy as np
-
-    q = np.where(q[:1, ..., :1] < 0, -q, q) if len(q) else q
-    if len(q) > 1:
-        flips = np.cumprod(np.where(np.sum(q[1:] * q[:-1], axis=-1) < 0, -1.0, 1.0), axis=0)
-        q = np.concatenate([q[:1], q[1:] * flips[..., None]])
-    return q
 
 
 # ----------------------------------------------------------------------------- source side
@@ -148,12 +75,12 @@ def align_axes(rest: "np.ndarray", hips: int, head: int, left: int, right: int,
         d = rest[head] - rest[hips]
         k = int(np.argmax(np.abs(d)))
         up = np.eye(3)[k] * (1.0 if d[k] >= 0 else -1.0)
-    up = _unit(np.asarray(up, float))
+    up = unit(np.asarray(up, float))
     lr = rest[left] - rest[right]
     lr = lr - np.dot(lr, up) * up
     if np.linalg.norm(lr) < 1e-9:
         raise InputError("retarget: the source's left and right joints coincide across its up axis; cannot tell its facing")
-    lr = _unit(lr)
+    lr = unit(lr)
     return np.stack([lr, up, np.cross(lr, up)])
 
 
@@ -196,7 +123,7 @@ def _source_pose(motion: Mapping, rot: "np.ndarray", trans: "np.ndarray", M: "np
     ends = end_site_positions(pos, wrot, motion["end_parents"], motion["end_offsets"])
     qm = matrix_to_quat(M)
     pts = np.concatenate([pos, ends], axis=1) @ M.T
-    return pts, quat_mul(quat_mul(qm, wrot), _conj(qm))
+    return pts, quat_mul(quat_mul(qm, wrot), quat_conj(qm))
 
 
 # ----------------------------------------------------------------------------- target side
@@ -263,8 +190,8 @@ def _bone_rotations(pts, wq, rest_pts, t0dir, heads_j, ends, parents):
         if e < 0 or parents[b] < 0:
             D[:, b], dirs[:, b] = Q, quat_rotate(Q, t0dir[b])
             continue
-        s0 = _unit(rest_pts[e] - rest_pts[h])
-        s = _unit(pts[:, e] - pts[:, h])
+        s0 = unit(rest_pts[e] - rest_pts[h])
+        s = unit(pts[:, e] - pts[:, h])
         A = quat_between(t0dir[b], s0)
         QA = quat_mul(Q, A)
         D[:, b] = quat_mul(quat_between(quat_rotate(QA, t0dir[b]), s), QA)
@@ -278,44 +205,6 @@ def _leg_length(lengths: Mapping[str, float], what: str) -> float:
     if not sides or min(sides) <= 0:
         raise InputError(f"retarget: the {what} has no measurable legs (UpLeg + Leg), cannot scale the root motion")
     return sum(sides) / len(sides)
-
-
-# ----------------------------------------------------------------------------- consistency
-
-
-def consistency(src_dirs: "np.ndarray", heads: "np.ndarray", tails: "np.ndarray", mapped: "np.ndarray",
-                bones: tuple[str, ...]) -> dict:
-    """Angles (degrees) between source directions and posed target bones: mean/max per bone, group, overall.
-
-    src_dirs / heads / tails: (F, B, 3); mapped: (B,) bool, bones compared; bones: (B,) names.
-    Groups: arms (shoulders, arms, forearms, hands), legs (up-legs, legs, feet, toes), spine (hips,
-    spine*, neck), head. Returns a JSON-able dict {"bones": {name: {mean, max}}, "groups": {...},
-    "overall": {...}, "frames": F, "units": "degrees"}; a group with no mapped bone has null values.
-    """
-    import numpy as np
-
-    a = _unit(np.asarray(src_dirs, float))
-    b = _unit(np.asarray(tails, float) - np.asarray(heads, float))
-    ang = np.degrees(np.arccos(np.clip(np.sum(a * b, axis=-1), -1.0, 1.0)))  # (F, B)
-    mapped = np.asarray(mapped, bool)
-
-    def stats(cols: list[int]) -> dict:
-        if not cols or ang.shape[0] == 0:
-            return {"mean": None, "max": None, "bones": len(cols)}
-        v = ang[:, cols]
-        return {"mean": float(v.mean()), "max": float(v.max()), "bones": len(cols)}
-
-    def group(name: str) -> str:
-        return next(g for g, words in _GROUPS if any(w in name for w in words) or g == "spine")
-
-    cols = [i for i in range(len(bones)) if mapped[i]]
-    return {
-        "units": "degrees",
-        "frames": int(ang.shape[0]),
-        "bones": {bones[i]: stats([i]) for i in cols},
-        "groups": {g: stats([i for i in cols if group(bones[i]) == g]) for g, _ in _GROUPS},
-        "overall": stats(cols),
-    }
 
 
 # ----------------------------------------------------------------------------- top level
@@ -409,7 +298,7 @@ def retarget(motion: Mapping, rig: Mapping, mapping: Mapping[str, str | None] | 
         # the turn acts on the posed source only: the rest alignment (and with it the twist) stays
         Y = face_camera(motion, rot, trans, M, ix)
         pts, wq = pts @ Y.T, quat_mul(np.broadcast_to(matrix_to_quat(Y), wq.shape), wq)
-    D, dirs = _bone_rotations(pts, wq, rest_pts, _unit(t0 - h0), heads_j, [ends.get(b, -1) for b in bones], bparents)
+    D, dirs = _bone_rotations(pts, wq, rest_pts, unit(t0 - h0), heads_j, [ends.get(b, -1) for b in bones], bparents)
 
     tlen = {b: float(np.linalg.norm(t0[i] - h0[i])) for i, b in enumerate(bones)}
     slen = {b: float(np.linalg.norm(rest_pts[ends[b]] - rest_pts[ix[b]])) for b in ix if ends[b] >= 0}

@@ -8,8 +8,7 @@ Weights are Blender's bone heat; where it fails (silently, headless: unweighted 
 vertices take libigl biharmonic weights instead. Every vertex ends with <= 4 influences, >= 0,
 summing to 1.
 
-rig.json: {"format", "side", "bones": [{"name", "parent", "head", "tail"}], "weights": method,
-"unweighted_by_bone_heat": count}; weights.npz: index (N, 4) int64, weight (N, 4) float64.
+Writes rig.json, weights.npz (layout and reader: tasks.motion.rig_format), rig.glb, rig.fbx, rig.png.
 """
 
 from __future__ import annotations
@@ -19,11 +18,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from spinup.task import Field, Params, TaskContext, task
+from tasks.motion.rig_format import RIG_FORMAT
 
 if TYPE_CHECKING:
     import numpy as np
 
-RIG_FORMAT = "spinup.rig/1"
 BONE_PARENTS: dict[str, str | None] = {
     "Hips": None, "Spine": "Hips", "Spine1": "Spine", "Spine2": "Spine1", "Neck": "Spine2", "Head": "Neck",
     **{f"{s}{b}": p for s in ("Left", "Right") for b, p in (
@@ -124,15 +123,6 @@ def bone_layout(j3: dict[str, np.ndarray], covered: np.ndarray, zf: np.ndarray, 
     return out
 
 
-def load_rig(rig: Path) -> tuple[dict, np.ndarray, np.ndarray]:
-    """Read rig.json and weights.npz: the document, (N, 4) bone index, (N, 4) weight."""
-    import numpy as np
-
-    doc = json.loads((Path(rig) / "rig.json").read_text(encoding="utf-8"))
-    z = np.load(Path(rig) / "weights.npz")
-    return doc, z["index"], z["weight"]
-
-
 def segment_distances(verts: np.ndarray, bones: list[dict]) -> np.ndarray:
     """(N, B) distance from each vertex to each bone segment."""
     import numpy as np
@@ -185,8 +175,6 @@ def limit_influences(w: np.ndarray, k: int = MAX_INFLUENCES) -> tuple[np.ndarray
 
 def skin(verts, faces, bones, mesh_ob, arm_ob, method: str) -> tuple[np.ndarray, np.ndarray, str, int]:
     """Weight the mesh: (N, 4) index, (N, 4) weight, the method used, vertices bone heat missed."""
-    import numpy as np
-
     from tasks.blender.bpy_scene import auto_weights
 
     names = [b["name"] for b in bones]
@@ -216,6 +204,7 @@ def rig(ctx: TaskContext, params: RigParams, prepared: Path, mesh: Path) -> None
     from tasks.common.mesh_raster import depth_maps
     from tasks.common.joints import JOINT_NAMES, joints_array, read_joints
     from tasks.common.mesh_io import read_ply
+    from tasks.common.npz import write_npz
     from tasks.common.raster import read_prepared, write_png
 
     verts, faces, colors = read_ply(Path(mesh) / "mesh.ply", "mesh/mesh.ply")
@@ -233,7 +222,7 @@ def rig(ctx: TaskContext, params: RigParams, prepared: Path, mesh: Path) -> None
     bpy_scene.bind(mesh_ob, arm_ob, [b["name"] for b in bones], idx, wt)
     bpy_scene.export(ctx.out / "rig.glb", "glb", animated=False)
     bpy_scene.export(ctx.out / "rig.fbx", "fbx", animated=False)
-    np.savez_compressed(ctx.out / "weights.npz", index=idx, weight=wt)
+    write_npz(ctx.out / "weights.npz", index=idx, weight=wt)
     doc = {"format": RIG_FORMAT, "side": side, "bones": bones, "weights": used, "unweighted_by_bone_heat": missed}
     (ctx.out / "rig.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
     write_png(ctx.out / "rig.png", weight_preview(verts, faces, side, bones, idx, wt))

@@ -9,7 +9,6 @@ clip; tasks.render.keyframe renders the rest pose with the same code.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -83,7 +82,7 @@ def build_scene(rig: Path, mesh: Path, animation: Path | None, margin: float = 1
     """Set up the rigged, coloured character (and its action); return scene, armature, camera, rig doc."""
     from tasks.blender import bpy_render, bpy_scene
     from tasks.common.mesh_io import read_ply
-    from tasks.motion.rig import load_rig
+    from tasks.motion.rig_format import load_rig
 
     doc, idx, wt = load_rig(rig)
     verts, faces, colors = read_ply(Path(mesh) / "mesh.ply", "mesh/mesh.ply")

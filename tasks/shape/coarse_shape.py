@@ -178,8 +178,51 @@ def read_external_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
     if not verts or not faces:
         raise InputError(f"external: {path} has no vertices or faces; expected a PLY / OBJ mesh or an sdf.npz")
     v, f = np.asarray(verts), np.asarray(faces, np.int64)
+    if len(v) == 0 or v.ndim != 2 or v.shape[1] != 3 or not np.isfinite(v).all():
+        raise InputError(f"external: {path} has vertices that are not three finite numbers; expected an OBJ mesh")
     f = np.where(f < 0, f + len(v), f - 1)  # OBJ indices are 1-based, negatives count from the end
+    if f.min() < 0 or f.max() >= len(v):
+        raise InputError(f"external: {path} has face indices outside its {len(v)} vertices (OBJ counts from 1)")
     return v, f
+
+
+MAX_NPZ_BYTES = 2 << 30  # SPINUP_MAX_NPZ_BYTES: a 512^3 float32 grid is 0.5 GB
+
+
+def check_npz(path: Path) -> None:
+    """Refuse an sdf.npz whose arrays would decompress (or allocate) past the byte limit, reading only
+    the zip directory and each array's header: a zip bomb is rejected before anything is inflated."""
+    import os
+    import zipfile
+
+    import numpy as np
+
+    try:
+        cap = max(1, int(os.environ.get("SPINUP_MAX_NPZ_BYTES") or MAX_NPZ_BYTES))
+    except ValueError:
+        cap = MAX_NPZ_BYTES
+    try:
+        with zipfile.ZipFile(path) as z:
+            infos = z.infolist()
+            declared = sum(i.file_size for i in infos)
+            if declared > cap:
+                raise InputError(f"external: {path} would decompress to {declared / 1e9:.2f} GB, over the limit of "
+                                 f"{cap / 1e9:.2f} GB; set SPINUP_MAX_NPZ_BYTES to raise it")
+            fmt = np.lib.format
+            for info in infos:
+                if not info.filename.endswith(".npy"):
+                    continue
+                with z.open(info) as fh:
+                    version = fmt.read_magic(fh)
+                    read = fmt.read_array_header_1_0 if version == (1, 0) else fmt.read_array_header_2_0
+                    shape, _order, dtype = read(fh)
+                nbytes = int(np.prod(shape, dtype=object)) * dtype.itemsize
+                if nbytes > info.file_size:  # numpy would allocate the declared shape before reading
+                    raise InputError(f"external: {path} member {info.filename[:40]!r} declares {nbytes / 1e9:.2f} GB "
+                                     f"of data but holds {info.file_size} bytes; expected an sdf.npz")
+    except (zipfile.BadZipFile, ValueError, OSError, EOFError) as e:
+        raise InputError(f"external: {path} is not a readable sdf.npz ({type(e).__name__}); expected arrays "
+                         "f, origin, spacing, side") from None
 
 
 def fit_to_mask(verts: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -234,6 +277,7 @@ def external_backend(inp: ShapeInputs, params: CoarseShapeParams) -> ShapeResult
     with open(inp.external, "rb") as fh:
         magic = fh.read(4)
     if magic == b"PK\x03\x04":  # npz files are zip archives
+        check_npz(inp.external)
         grid = load_grid(inp.external)
         if grid.side != side:
             raise InputError(f"external: the sdf.npz grid is for a {grid.side}-pixel image, the drawing is {side}")

@@ -46,21 +46,13 @@ class Grid:
     def save(self, path, backend: str, band: float = 4.0) -> None:
         """Write the grid as sdf.npz: f (clipped to ±band cells: only its zero level is used, and the
         flat clipped region compresses ~8x better), origin, spacing, side, backend."""
-        import io
-        import zipfile
-
         import numpy as np
 
+        from tasks.common.npz import write_npz
+
         lim = band * self.spacing
-        arrays = {"f": np.clip(self.values, -lim, lim).astype(np.float32), "origin": np.asarray(self.origin, np.float64),
-                  "spacing": np.float64(self.spacing), "side": np.int64(self.side), "backend": np.str_(backend)}
-        # np.savez stamps the wall clock into the zip; fixed entry dates keep the bytes reproducible.
-        with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED, compresslevel=6) as zf:
-            for name, arr in arrays.items():
-                buf = io.BytesIO()
-                np.lib.format.write_array(buf, np.asarray(arr), allow_pickle=False)
-                zf.writestr(zipfile.ZipInfo(f"{name}.npy", (1980, 1, 1, 0, 0, 0)), buf.getvalue(),
-                            compress_type=zipfile.ZIP_DEFLATED)
+        write_npz(path, f=np.clip(self.values, -lim, lim).astype(np.float32), origin=np.asarray(self.origin, np.float64),
+                  spacing=np.float64(self.spacing), side=np.int64(self.side), backend=np.str_(backend))
 
 
 def load_grid(path) -> Grid:

@@ -22,32 +22,30 @@ class EncodeParams(Params):
     """Which files the clip is written as."""
 
     gif: bool = Field(True, description="write animation.gif")
-    mp4: bool = Field(True, description="write animation.mp4 (MPEG-4 part 2, OpenCV's encoder)")
+    mp4: bool = Field(True, description="write animation.mp4 (H.264, yuv420p: plays in browsers)")
     png: bool = Field(True, description="write the PNG sequence png/{i:04d}.png")
     strip: bool = Field(True, description="also write strip.gif: drawing | unstylized | stylized")
     gif_size: int = Field(320, ge=32, le=2048, description="side of each GIF panel, pixels")
     background: tuple[int, int, int] = Field((255, 255, 255), description="background colour, 8-bit RGB")
 
 
-def composite(rgba: np.ndarray, background: tuple[int, int, int]) -> np.ndarray:
-    """(S, S, 3) uint8 of (S, S, 4) uint8 `rgba` over a flat background colour."""
+def write_mp4(path: Path, frames: list, fps: float) -> None:
+    """Write (H, W, 3) uint8 frames as a browser-playable MP4 (H.264, yuv420p; odd sides are cropped)."""
+    import imageio_ffmpeg
     import numpy as np
 
-    a = rgba[..., 3:4].astype(np.float32) / 255
-    return np.rint(rgba[..., :3] * a + np.asarray(background, np.float32) * (1 - a)).astype(np.uint8)
-
-
-def write_mp4(path: Path, frames: list, fps: float) -> None:
-    """Write (H, W, 3) uint8 frames (even sides) as an MP4 file."""
-    import cv2
-
     h, w = frames[0].shape[:2]
-    vw = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (w - w % 2, h - h % 2))
-    if not vw.isOpened():
-        raise OSError("encode: OpenCV cannot open an MP4 writer")
+    h, w = h - h % 2, w - w % 2  # yuv420p needs even sides
+    # bitexact + no metadata: the same frames give the same bytes (early cut-off downstream).
+    writer = imageio_ffmpeg.write_frames(
+        str(path), (w, h), fps=fps, codec="libx264", pix_fmt_in="rgb24", pix_fmt_out="yuv420p", quality=None,
+        macro_block_size=1, ffmpeg_log_level="error",
+        output_params=["-crf", "18", "-preset", "medium", "-threads", "1", "-movflags", "+faststart",
+                       "-fflags", "+bitexact", "-flags:v", "+bitexact", "-map_metadata", "-1"])
+    writer.send(None)
     for f in frames:
-        vw.write(cv2.cvtColor(f[: h - h % 2, : w - w % 2], cv2.COLOR_RGB2BGR))
-    vw.release()
+        writer.send(np.ascontiguousarray(f[:h, :w]))
+    writer.close()
 
 
 def panel(img: np.ndarray, side: int) -> np.ndarray:
@@ -71,13 +69,13 @@ def encode(ctx: TaskContext, params: EncodeParams, stylized: Path, frames: Path,
     import numpy as np
 
     from tasks.common.frames import read_frame, read_index, write_gif
-    from tasks.common.raster import read_prepared, write_png
+    from tasks.common.raster import composite_over_white, read_prepared, write_png
 
     doc = json.loads((Path(stylized) / "stylized.json").read_text(encoding="utf-8"))
     n, fps = int(doc["count"]), float(doc["fps"])
     if n < 1:
         raise InputError("encode: stylized.json lists 0 frames, expected at least one")
-    clip = [composite(_rgba(Path(stylized) / "frames" / f"{i:04d}_stylized.png"), params.background)
+    clip = [_on_background(Path(stylized) / "frames" / f"{i:04d}_stylized.png", params.background)
             for i in ctx.progress(range(n), label="read")]
     written = []
     if params.png:
@@ -97,18 +95,16 @@ def encode(ctx: TaskContext, params: EncodeParams, stylized: Path, frames: Path,
         strip = []
         for i, f in enumerate(clip):
             raw = read_frame(frames, i)
-            plain = composite(np.dstack([raw.color, raw.mask.astype(np.uint8) * 255]), params.background)
+            plain = composite_over_white(raw.color, raw.mask.astype(np.uint8) * 255, params.background)
             strip.append(np.concatenate([drawing, panel(plain, side), panel(f, side)], 1))
         write_gif(ctx.out / "strip.gif", strip, fps, params.gif_size)
         written.append("strip.gif")
     (ctx.out / "encode.json").write_text(json.dumps({"frames": n, "fps": fps, "files": written}, indent=2) + "\n")
 
 
-def _rgba(path: Path) -> np.ndarray:
-    """(S, S, 4) uint8 RGBA of a stylised frame (opaque when the PNG has no alpha)."""
-    import numpy as np
-
-    from tasks.common.raster import read_rgba
+def _on_background(path: Path, background: tuple[int, int, int]) -> np.ndarray:
+    """(S, S, 3) uint8 stylised frame over the background colour (as it is when the PNG has no alpha)."""
+    from tasks.common.raster import composite_over_white, read_rgba
 
     rgb, alpha = read_rgba(path, "stylized frame")
-    return np.dstack([rgb, alpha if alpha is not None else np.full(rgb.shape[:2], 255, np.uint8)])
+    return rgb if alpha is None else composite_over_white(rgb, alpha, background)

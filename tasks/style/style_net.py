@@ -345,19 +345,6 @@ def n_parameters(model) -> int:
 
 def fuse_for_inference(model):
     """Fold each eval-mode (conv or RIC conv) → batch norm pair of `model` into the conv; returns it in eval mode."""
-    import torch
-    from torch import nn
+    from tasks.common.torch_model import fold_batch_norms
 
-    ns = _nn()
-    model.eval()
-    with torch.no_grad():
-        for seq in [m for m in model.modules() if isinstance(m, ns.ConvNorm)]:
-            c, bn = seq[0], seq[1]
-            if not isinstance(bn, nn.BatchNorm2d):
-                continue
-            scale = bn.weight / torch.sqrt(bn.running_var + bn.eps)
-            c.weight = nn.Parameter(c.weight * scale.view(-1, 1, 1, 1))
-            bias = c.bias if c.bias is not None else torch.zeros_like(bn.running_mean)
-            c.bias = nn.Parameter((bias - bn.running_mean) * scale + bn.bias)
-            seq[1] = nn.Identity()
-    return model
+    return fold_batch_norms(model, (_nn().RICConv2d,))

@@ -66,7 +66,7 @@ def overlay_edges(rgb: np.ndarray, edge: np.ndarray) -> np.ndarray:
 
 
 def outline_input(texture: np.ndarray, edge: np.ndarray, mask: np.ndarray, pos: np.ndarray) -> np.ndarray:
-    """U_contour guidance (O' + G_edge, G_mask, G_pos) → (6, H, W) float32; `texture` = O' (H, W, 3) uint8."""
+    """U_outline guidance (O' + G_edge, G_mask, G_pos) → (6, H, W) float32; `texture` = O' (H, W, 3) uint8."""
     return texture_input(overlay_edges(texture, edge), mask, pos)
 
 

@@ -3,7 +3,7 @@
 Inputs: `frames` = a render output directory (frames.json + N frames, tasks.common.frames layout);
 `texture`, `outline` = the train_texture and train_outline outputs. For frame i it writes
 frames/{i:04d}_texture.png (O' = U_texture(F, G_mask, G_pos), RGB) and frames/{i:04d}_stylized.png
-(O = U_contour(O' + G_edge, G_mask, G_pos), RGBA, alpha = the frame mask grown by `alpha_grow`
+(O = U_outline(O' + G_edge, G_mask, G_pos), RGBA, alpha = the frame mask grown by `alpha_grow`
 pixels), plus stylized.json {count, size, fps}. Frames go through the nets `batch` at a time.
 """
 
@@ -40,7 +40,7 @@ def stylize_frames(tex, outl, frames: list, bf16: bool = True, batch: int = 2):
 @task(params=StylizeParams, inputs=("frames", "texture", "outline"), outputs=("stylized.json",),
       libraries=("torch", "numpy", "opencv-contrib-python-headless"))
 def stylize(ctx: TaskContext, params: StylizeParams, frames: Path, texture: Path, outline: Path) -> None:
-    """Stylise every frame of `frames` with the trained U_texture and U_contour; write PNGs and stylized.json."""
+    """Stylise every frame of `frames` with the trained U_texture and U_outline; write PNGs and stylized.json."""
     import cv2
     import numpy as np
 

@@ -1,4 +1,7 @@
-"""train_outline: U_contour(O' + G_edge, G_mask, G_pos) → O, trained on one keyframe against the drawing (§3.4).
+"""train_outline: U_outline(O' + G_edge, G_mask, G_pos) → O, trained on one keyframe against the drawing (§3.4).
+
+U_outline (paper: U_contour) re-draws the drawing's outlines along the current silhouette; in this
+project "contour" names only the detected contour lines M_c (contour_mask, train_contour).
 
 Inputs: `keyframe` = render directory whose frame 0 is the rest-pose front render; `prepared` = the
 prepare output (drawing.png = the drawing I with its contours, mask.png); `texture` = the
@@ -16,7 +19,7 @@ from tasks.style.train_texture import PAPER_COMMON, StyleTrainParams, check_size
 
 
 class TrainOutlineParams(StyleTrainParams):
-    """U_contour settings (plain convs in the authors' net too)."""
+    """U_outline settings (plain convs in the authors' net too)."""
 
 
 PAPER_OUTLINE = dict(PAPER_COMMON, ric="none")  # the authors' settings: TrainOutlineParams(**PAPER_OUTLINE)
@@ -27,7 +30,7 @@ PAPER_OUTLINE = dict(PAPER_COMMON, ric="none")  # the authors' settings: TrainOu
                                                                       "opencv-contrib-python-headless"))
 def train_outline(ctx: TaskContext, params: TrainOutlineParams, keyframe: Path, prepared: Path, texture: Path,
                   vgg: Path | None = None) -> None:
-    """Train U_contour on keyframe frame 0: (U_texture(F) + G_edge, G_mask, G_pos) → drawing.png."""
+    """Train U_outline on keyframe frame 0: (U_texture(F) + G_edge, G_mask, G_pos) → drawing.png."""
     from tasks.common.raster import read_prepared
     from tasks.style.style_training import (infer, load_weights, outline_input, overlay_edges, patch_centres,
                                       texture_input, to_signed, to_uint8)

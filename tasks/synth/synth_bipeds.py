@@ -1,9 +1,9 @@
 """Synthesise contour-mask training data (paper §3.1): random cartoon bipeds drawn with child-like strokes.
 
 DrawingSpinUp trains its FFC-ResNet on front renders of 3DBiCar characters with added contour lines;
-we have no such set, so each seed is a procedural character (tasks.synth.biped_model) rendered front-on by
-sphere tracing (tasks.synth.sdf_render), whose contour centre lines are stroked on paper
-(tasks.synth.contour_strokes). Per seed directory (<seed:06d>/):
+we have no such set, so each seed is a procedural character (sampled by tasks.synth.biped_spec, built
+by tasks.synth.biped_model) rendered front-on by sphere tracing (tasks.synth.sdf_render), whose
+contour centre lines are stroked on paper (tasks.synth.contour_strokes). Per seed directory (<seed:06d>/):
 
   drawing.png     RGB: character + contour strokes on paper (network input I)
   mask.png        0/255: M = silhouette ∪ stroke footprint (network input)
@@ -102,7 +102,8 @@ def synth_one(out: Path, seed: int, p: SynthBipedsParams) -> None:
     """Write every file of character `seed` into directory `out`."""
     import numpy as np
 
-    from tasks.synth.biped_model import primitives, sample_character
+    from tasks.synth.biped_model import primitives
+    from tasks.synth.biped_spec import sample_character
     from tasks.synth.contour_strokes import sample_style
     from tasks.synth.sdf_render import mesh, view_meta, write_ply
 

@@ -48,8 +48,31 @@ CASES = {
     "joint outside image": (lambda r: ((r / "j3.yaml").write_text((r / "j.yaml").read_text().replace(
         "  - 449\n", "  - 4490\n", 1)), write_job(r, joints="j3.yaml")), "joints"),
     "unknown job key": (lambda r: write_job(r, extra="colour = 3\n"), "key 'colour': unknown key"),
+    "30k x 30k png": (lambda r: (_bomb_png(r), write_job(r, drawing="bomb.png")), "over the limit of 40.0 MP"),
+    "system file as drawing": (lambda r: write_job(r, drawing="/etc/passwd"), "is a text file; expected a PNG"),
     "malformed toml": (lambda r: (r / "job.toml").write_text("[[characters]\nname = 'c'\n"), "malformed TOML"),
 }
+
+
+def _bomb_png(root: Path) -> None:
+    from hostile import png_bytes
+
+    (root / "bomb.png").write_bytes(png_bytes(30000, 30000))
+
+
+def test_a_system_file_named_as_a_drawing_is_never_copied_or_echoed(built: Path, tmp_path: Path):
+    secret = tmp_path / "secret"
+    secret.write_text("root:x:0:0:hunter2:/root:/bin/bash\n")
+    write_job(built, drawing=str(secret))
+    try:
+        p = spinup("make", "job.toml", "--until", "prepare", cwd=built, check=False)
+    finally:
+        write_job(built)
+    assert p.returncode == 1 and "hunter2" not in p.stderr + p.stdout and "root:x" not in p.stderr
+    from store import hash_bytes
+
+    digest = hash_bytes(secret.read_bytes())
+    assert not list((built / ".spinup").rglob(digest))  # refused before it was copied into the store
 
 
 def _empty_mask(root: Path) -> None:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import EXAMPLES, spinup, statuses
+from conftest import EXAMPLES, spinup, statuses, tiny_job
 from tasks.common.frames import read_frame
 from tasks.common.raster import read_prepared, read_rgba
 
@@ -27,14 +27,7 @@ MOTION_TASKS = {"read_motion", "retarget", "render", "stylize", "encode"}
 
 @pytest.fixture(scope="module")
 def job(tmp_path_factory) -> Path:
-    root = tmp_path_factory.mktemp("pipe")
-    shutil.copytree(EXAMPLES / "characters" / "char1", root / "char1")
-    shutil.copy(EXAMPLES / "motions" / "dab.bvh", root / "motion.bvh")
-    (root / "job.toml").write_text(
-        'preset = "tiny"\n[[characters]]\nname = "char1"\ndrawing = "char1/texture.png"\n'
-        'mask = "char1/mask.png"\njoints = "char1/char_cfg.yaml"\n'
-        '[[motions]]\nname = "m"\nbvh = "motion.bvh"\n')
-    return root
+    return tiny_job(tmp_path_factory.mktemp("pipe"))
 
 
 def test_tiny_pipeline_builds_then_caches(job: Path):

@@ -31,15 +31,21 @@ def object_of(job: TextJob, node: str, report: str = "r.json") -> Path:
     return job.root / ".spinup" / "objects" / digest[:2] / digest
 
 
-@pytest.mark.parametrize("delay", [0.3, 0.9, 1.6, 2.4])
-def test_sigkill_at_any_moment_leaves_nothing_partial(tmp_path: Path, delay: float):
+@pytest.mark.parametrize("finished", [1, 3, 5, 8])
+def test_sigkill_at_any_moment_leaves_nothing_partial(tmp_path: Path, finished: int):
     job = TextJob(tmp_path, chars=("a", "b", "c"), motions=("walk",))
     job.params["wf_strip"] = "sleep = 0.5"  # every strip writes half its file, sleeps, then finishes
     job.write()
+    total = 10  # 4 strips, 3 uppers, 3 joins
+    actions = tmp_path / ".spinup" / "actions"
     p = popen_make(job, "killed.json")
-    time.sleep(delay)
+    deadline = time.monotonic() + 60
+    while len(list(actions.rglob("*.json"))) < finished and p.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)  # kill once `finished` results exist: a moment chosen by progress, not by the clock
     os.killpg(p.pid, signal.SIGKILL)  # the make and its workers, mid-flight
     p.wait()
+    done_at_kill = len(list(actions.rglob("*.json")))
+    assert 0 < done_at_kill < total, f"the kill did not land mid-build ({done_at_kill}/{total} finished)"
     spinup("store", "verify", cwd=tmp_path)
     for entry in (tmp_path / ".spinup" / "actions").rglob("*.json"):
         doc = json.loads(entry.read_text())  # every visible result is complete and intact

@@ -53,8 +53,9 @@ def test_the_engine_knows_no_stage(package, forbidden):
     assert offenders(package, forbidden) == []
 
 
-def test_stages_never_import_evaluation_or_workflows():
-    assert offenders("tasks", ("tasks.evaluation", "workflows"), skip=("tasks.evaluation",)) == []
+def test_stages_never_import_evaluation_figures_or_workflows():
+    assert offenders("tasks", ("tasks.evaluation", "tasks.figures", "workflows"),
+                     skip=("tasks.evaluation", "tasks.figures")) == []
 
 
 def test_only_the_blender_package_imports_bpy():

@@ -35,8 +35,8 @@ margin = 0.1
 
 @pytest.fixture
 def jobdir(tmp_path: Path) -> Path:
-    for f in ("d.png", "m.png", "w.bvh"):
-        (tmp_path / f).write_bytes(b"x")
+    for f in ("d.png", "m.png", "w.bvh"):  # just the first bytes load_job sniffs (PNG magic, HIERARCHY)
+        (tmp_path / f).write_bytes(b"HIERARCHY\n" if f.endswith(".bvh") else b"\x89PNG\r\n\x1a\n")
     return tmp_path
 
 

@@ -13,7 +13,8 @@ import pytest
 from spinup.errors import InputError
 from spinup.task import TaskContext
 from tasks.motion.bvh import guess_up_axis, parse_bvh
-from tasks.motion.kinematics import forward_kinematics, quat_to_matrix, rest_pose
+from tasks.motion.kinematics import forward_kinematics, rest_pose
+from tasks.motion.quaternions import quat_to_matrix
 from tasks.motion.read_motion import ReadMotionParams, load_motion, read_motion
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -10,9 +10,11 @@ import pytest
 
 from spinup.errors import InputError
 from tasks.motion.bvh import parse_bvh
-from tasks.motion.kinematics import forward_kinematics, quat_mul
+from tasks.motion.consistency import consistency
+from tasks.motion.kinematics import forward_kinematics
+from tasks.motion.quaternions import matrix_to_quat, quat_between, quat_mul
 from tasks.motion.read_motion import motion_arrays
-from tasks.motion.retarget_solve import consistency, matrix_to_quat, pose_target, quat_between, resample, retarget
+from tasks.motion.retarget_solve import pose_target, resample, retarget
 
 MOTIONS = Path(__file__).resolve().parents[2] / "examples" / "motions"
 SIDES = (("Left", 1.0), ("Right", -1.0))

@@ -76,12 +76,14 @@ def test_stat_cache_rehashes_only_changed_files(tmp_path: Path, monkeypatch):
     calls = []
     real = statcache.hash_file
     monkeypatch.setattr(statcache, "hash_file", lambda p: calls.append(p) or real(p))
-    (tmp_path / "s").mkdir()
+    Store(tmp_path / "s").init()
+    monkeypatch.setattr(statcache, "RACY_NS", 0)  # the ctime the utime above set is not "racy" here
     sc = statcache.StatCache(tmp_path / "s" / "stats.sqlite")
     first = sc.digest(f)
     sc.flush()
     sc2 = statcache.StatCache(tmp_path / "s" / "stats.sqlite")  # a later process
     assert sc2.digest(f) == first and len(calls) == 1
+    monkeypatch.setattr(statcache, "RACY_NS", 2_000_000_000)
     f.write_bytes(b"y" * 1000)  # same size, new mtime: re-hashed, and too fresh to be cached
     assert sc2.digest(f) != first and sc2.digest(f)[0] == hash_bytes(b"y" * 1000)
     assert len(calls) == 3

@@ -1,0 +1,177 @@
+"""`spinup report JOB [DIR]`: one self-contained HTML page of a job's results, readable offline.
+
+The page knows no stage: for every task of the job it shows the key, whether it is built, its
+seconds, parameters and log, and its output files by kind (images and GIFs inline, MP4s as
+videos, small JSON/text inline). Everything it shows is copied under DIR, linked relatively, and
+nothing is fetched from elsewhere (no scripts, fonts or styles from a network).
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from spinup.errors import StoreError
+
+IMAGES = (".png", ".jpg", ".jpeg", ".gif")
+VIDEOS = (".mp4",)
+TEXTS = (".json", ".txt", ".md", ".toml", ".yaml")
+# Per task: the first this many images (top-level files first) go on the page; the rest are counted.
+MAX_IMAGES = 6
+MAX_TEXT_BYTES = 20_000
+
+_STYLE = """
+body{font:14px/1.4 system-ui,sans-serif;margin:1.5em;color:#222;background:#fff}
+h1{font-size:1.5em}h2{font-size:1.25em;border-bottom:1px solid #ccc;margin-top:2em}
+table{border-collapse:collapse}td,th{border:1px solid #ddd;padding:2px 8px;text-align:left}
+.task{border:1px solid #ddd;border-radius:6px;padding:.6em;margin:.8em 0}
+.task h3{margin:.1em 0 .4em;font-size:1.05em}.meta{color:#666;font-size:.9em}
+.files img,.files video{max-width:256px;max-height:256px;margin:4px;border:1px solid #eee;vertical-align:top;
+image-rendering:auto;background:#fafafa}
+.missing{color:#a00}pre{background:#f6f6f6;padding:.5em;max-height:16em;overflow:auto;font-size:.85em}
+figure{display:inline-block;margin:4px}figcaption{font-size:.8em;color:#555;max-width:256px;word-break:break-all}
+"""
+
+
+@dataclass
+class Row:
+    """One task of the job as the report shows it."""
+
+    task: str
+    target: str
+    key: str | None
+    built: bool
+    seconds: float | None = None
+    params: dict[str, Any] = field(default_factory=dict)
+    log: str | None = None
+    shown: list[tuple[str, str]] = field(default_factory=list)  # (kind, relative path under DIR)
+    texts: list[tuple[str, str]] = field(default_factory=list)  # (name, content)
+    hidden: int = 0
+
+
+def _pick(entries: dict[str, Any]) -> tuple[list[str], list[str], int]:
+    """Split a task's output files into (media to show, texts to inline, count left out)."""
+    names = sorted(entries, key=lambda r: (r.count("/"), r))
+    media = [r for r in names if r.lower().endswith(VIDEOS)]
+    images = [r for r in names if r.lower().endswith(IMAGES)]
+    texts = [r for r in names if r.lower().endswith(TEXTS) and entries[r]["size"] <= MAX_TEXT_BYTES]
+    shown = media + images[:MAX_IMAGES]
+    return shown, texts[:4], len(names) - len(shown) - len(texts[:4])
+
+
+def _copy(store, digest: str, dest: Path) -> None:
+    if ".." in dest.parts:
+        raise StoreError(f"refusing to write {dest}: an output path leaves the report folder")
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    tmp = dest.with_name(dest.name + ".part")
+    shutil.copyfile(store.objects.path(digest), tmp)
+    tmp.replace(dest)
+
+
+def collect(loaded, store, dest: Path) -> list[Row]:
+    """Copy what the page shows under `dest/files/` and return one row per selected task."""
+    from spinup.scheduler import Planner
+
+    if not store.exists():
+        raise StoreError(f"no store at {store.root}; run spinup make first")
+    done = Planner(store).probe(loaded.nodes)
+    rows = []
+    for node in loaded.nodes:
+        o = done[node.id]
+        row = Row(node.task, node.target, o.key, o.status == "cached")
+        if row.built:
+            entry = store.actions.get(o.key) or {}
+            row.seconds, row.params = entry.get("seconds"), entry.get("params", {})
+            entries = o.outputs["entries"]
+            shown, texts, row.hidden = _pick(entries)
+            base = Path("files") / node.target / node.task
+            for rel in shown:
+                _copy(store, entries[rel]["digest"], dest / base / rel)
+                row.shown.append(("video" if rel.lower().endswith(VIDEOS) else "image", (base / rel).as_posix()))
+            for rel in texts:
+                row.texts.append((rel, store.objects.read_bytes(entries[rel]["digest"]).decode("utf-8", "replace")))
+            log = store.actions.log_path(o.key)
+            if log.is_file():
+                _copy_plain(log, dest / "logs" / f"{o.key}.log")
+                row.log = f"logs/{o.key}.log"
+        rows.append(row)
+    return rows
+
+
+def _copy_plain(src: Path, dest: Path) -> None:
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(src, dest)
+
+
+def _e(x: Any) -> str:
+    return html.escape(str(x), quote=True)
+
+
+def _summary(rows: list[Row]) -> str:
+    by_task: dict[str, list[Row]] = {}
+    for r in rows:
+        by_task.setdefault(r.task, []).append(r)
+    out = ["<table><tr><th>task</th><th>built</th><th>missing</th><th>seconds (sum)</th></tr>"]
+    for task, rs in by_task.items():
+        secs = sum(r.seconds or 0.0 for r in rs)
+        out.append(f"<tr><td>{_e(task)}</td><td>{sum(r.built for r in rs)}</td>"
+                   f"<td>{sum(not r.built for r in rs)}</td><td>{secs:.1f}</td></tr>")
+    out.append("</table>")
+    return "\n".join(out)
+
+
+def _task_html(r: Row) -> str:
+    state = (f"built, {r.seconds:.2f} s" if r.seconds is not None else "built") if r.built else \
+        "<span class='missing'>not built</span>"
+    parts = [f"<div class='task' id='{_e(r.target + ':' + r.task)}'><h3>{_e(r.task)} "
+             f"<span class='meta'>{_e(r.target)}</span></h3>",
+             f"<div class='meta'>key {_e((r.key or 'pending')[:16])} · {state}"
+             + (f" · <a href='{_e(r.log)}'>log</a>" if r.log else "") + "</div>"]
+    if r.params:
+        parts.append(f"<details><summary>parameters</summary><pre>{_e(json.dumps(r.params, indent=1, sort_keys=True))}"
+                     "</pre></details>")
+    if r.shown:
+        parts.append("<div class='files'>")
+        for kind, rel in r.shown:
+            name = _e(rel.split("/", 3)[-1])
+            media = (f"<video src='{_e(rel)}' controls muted loop preload='auto'></video>" if kind == "video"
+                     else f"<a href='{_e(rel)}'><img src='{_e(rel)}' alt='{name}' loading='eager'></a>")
+            parts.append(f"<figure>{media}<figcaption>{name}</figcaption></figure>")
+        parts.append("</div>")
+    for name, text in r.texts:
+        parts.append(f"<details><summary>{_e(name)}</summary><pre>{_e(text)}</pre></details>")
+    if r.hidden:
+        parts.append(f"<div class='meta'>{r.hidden} more file(s): <code>spinup export</code> copies them all</div>")
+    parts.append("</div>")
+    return "\n".join(parts)
+
+
+def render_html(job_path: Path, rows: list[Row]) -> str:
+    """Return the report page for `rows`, grouped by the first part of each target."""
+    groups: dict[str, list[Row]] = {}
+    for r in rows:
+        groups.setdefault(r.target.split("/")[0], []).append(r)
+    body = [f"<h1>spinup report</h1><p class='meta'>job {_e(job_path)} · {len(rows)} tasks, "
+            f"{sum(r.built for r in rows)} built</p>", _summary(rows),
+            "<p>" + " · ".join(f"<a href='#g-{_e(g)}'>{_e(g)}</a>" for g in groups) + "</p>"]
+    for g, rs in groups.items():
+        body.append(f"<h2 id='g-{_e(g)}'>{_e(g)}</h2>")
+        body.extend(_task_html(r) for r in rs)
+    return ("<!doctype html><html><head><meta charset='utf-8'><title>spinup report</title>"
+            f"<style>{_STYLE}</style></head><body>\n" + "\n".join(body) + "\n</body></html>\n")
+
+
+def write_report(loaded, store, dest: Path) -> tuple[Path, list[Row]]:
+    """Write `dest/index.html` (and the files it shows) for the loaded job; return its path and rows."""
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    rows = collect(loaded, store, dest)
+    page = dest / "index.html"
+    tmp = dest / "index.html.part"
+    tmp.write_text(render_html(loaded.job.path, rows), encoding="utf-8")
+    tmp.replace(page)
+    return page, rows

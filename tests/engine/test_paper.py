@@ -1,0 +1,81 @@
+"""`workflows/paper.py` on the tiny preset: every figure is a cached task with a caption, the index shows
+them all in a real browser, and a stylisation change re-draws only the figures of stylised frames."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from conftest import EXAMPLES, spinup, statuses
+
+FIGURES = {"fig_teaser": "teaser", "fig_line_kinds": "line_kinds", "fig_contour_removal": "contour_removal",
+           "fig_mesh_stages": "mesh_stages", "fig_geometry_ablation": "ab2_cut_thin",
+           "fig_contour_ablation": "ab1_contour_removal"}
+JOB = '''workflow = "workflows.paper"
+preset = "tiny"
+[options]
+ablation_characters = ["char1"]
+[params.synth_bipeds]
+resolution = 128
+[params.stylize]
+alpha_grow = {grow}
+[[characters]]
+name = "char1"
+drawing = "char1/texture.png"
+mask = "char1/mask.png"
+joints = "char1/char_cfg.yaml"
+[[motions]]
+name = "dab"
+bvh = "dab.bvh"
+[[cameras]]
+name = "front"
+[[cameras]]
+name = "orbit"
+orbit = true
+'''
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("paper")
+    shutil.copytree(EXAMPLES / "characters" / "char1", root / "char1")
+    shutil.copy(EXAMPLES / "motions" / "dab.bvh", root / "dab.bvh")
+    (root / "job.toml").write_text(JOB.format(grow=0))
+    spinup("make", "job.toml", "paper", "-j", "2", "--report", "r1.json", cwd=root)
+    spinup("export", "job.toml", "out", "paper", cwd=root)
+    return root
+
+
+def test_every_figure_has_a_png_and_a_caption(built: Path):
+    index = built / "out" / "paper" / "paper_index"
+    page = (index / "index.html").read_text()
+    for task, name in FIGURES.items():
+        assert (index / f"{name}.png").stat().st_size > 1000, name
+        cap = (index / f"{name}.md").read_text()
+        assert cap.startswith("**Mirrors:** the paper's `fig:") and "Differs from the paper" in cap, name
+        assert f"src='{name}.png'" in page, name
+
+
+def test_the_index_opens_whole_in_chromium(built: Path):
+    from tests.browser.check_page import check
+
+    got = check(built / "out" / "paper" / "paper_index" / "index.html", built / "shot.png")
+    assert got["images"] == len(FIGURES) and got["bad_images"] == [] and got["outside_requests"] == []
+    assert got["screenshot_std"] > 10
+
+
+def test_a_second_make_runs_nothing_and_a_style_change_redraws_only_stylised_figures(built: Path):
+    spinup("make", "job.toml", "paper", "--report", "r2.json", cwd=built)
+    assert set(statuses(built / "r2.json").values()) == {"cached"}
+    (built / "job.toml").write_text(JOB.format(grow=2))  # a stylisation parameter that changes O's alpha
+    spinup("make", "job.toml", "paper", "--report", "r3.json", cwd=built)
+    ran = {t for (t, _), s in statuses(built / "r3.json").items() if s == "ran"}
+    figures_ran = ran & set(FIGURES)
+    assert "stylize" in ran and "fig_teaser" in figures_ran and figures_ran <= {"fig_teaser", "fig_contour_ablation"}
+    assert not ran & {"fig_line_kinds", "fig_contour_removal", "fig_mesh_stages", "fig_geometry_ablation",
+                      "train_texture", "train_outline", "render"}
+    doc = json.loads((built / "r3.json").read_text())
+    assert any(t["task"] == "paper_index" for t in doc["tasks"])

@@ -1,0 +1,153 @@
+"""The paper's figures as one workflow: `make paper` builds them (all cached) into out/paper/.
+
+Per character it builds the full DrawingSpinUp chain (the same keys as workflows/demo.toml, so a
+built demo is reused), plus what the figures compare: the classical contour detector, the three
+geometry variants on the default and on a deliberately wrong coarse shape, and (for
+`ablation_characters`) the whole chain again without contour removal. Target "paper" holds the
+figure tasks of tasks/figures/ and `paper_index` (index.html with every figure and caption).
+
+[options]   (every option of workflows.drawing_spinup, plus)
+ablation_characters = ["char1"]      # ab1 re-trains both U-Nets without contour removal for these
+ab1_clip = "dab/side"                # the motion/camera whose frames ab1 shows (default: first motion, last camera)
+wrong_shape = {blur = 8.0, grow = 8.0, min_half_depth = 24.0}   # coarse_shape overrides of ab2's wrong shape
+line_seeds = "100000:100002"         # synthetic bipeds (held-out seeds) shown with exact line labels
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import Field
+
+from spinup.errors import JobError
+from spinup.graph import Graph, Node
+from spinup.job import Job
+from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
+from workflows.contour_training import parse_seeds
+from workflows.drawing_spinup import Options, character_chain, geometry, motion_chain
+from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
+
+VARIANTS = {"no-cut-no-thin": (False, False), "only-cut": (True, False), "cut-and-thin": (True, True)}
+
+
+class PaperOptions(Options):
+    ablation_characters: list[str] = Field(default_factory=list, description="characters ab1 rebuilds without "
+                                           "contour removal (each costs one more stylisation training), names")
+    ab1_clip: str | None = Field(None, description="MOTION/CAMERA shown by ab1 (default: first motion, last camera)")
+    wrong_shape: dict[str, Any] = Field(default_factory=lambda: {"blur": 8.0, "grow": 8.0, "min_half_depth": 24.0},
+                                        description="coarse_shape parameters of ab2's wrong coarse shape")
+    line_seeds: str = Field("100000:100002", description="synthetic held-out seeds A:B shown with their line labels")
+
+
+def _variants(g: Graph, job: Job, ch, prep: Node, inp: Node, shape: Node | None, prefix: str) -> list[Node]:
+    return [geometry(g, job, ch, prep, inp, f"{prefix}/{v}", cut=c, thin=t, shape=shape) for v, (c, t) in VARIANTS.items()]
+
+
+def build(job: Job) -> Graph:
+    """Return the pipeline for every character and motion, the figures' comparisons, and target "paper"."""
+    opts = job.options_as(PaperOptions)
+    if not job.characters or not job.motions:
+        raise JobError(f"{job.path}: the paper workflow needs at least one [[characters]] and one [[motions]] table")
+    unknown = set(opts.ablation_characters) - {c.name for c in job.characters}
+    if unknown:
+        raise JobError(f"{job.path}: key 'options.ablation_characters': unknown character {sorted(unknown)[0]!r}")
+    ab1_motion, ab1_camera = (opts.ab1_clip or f"{job.motions[0].name}/{job.cameras[-1].name}").split("/")
+    g = Graph()
+    motions = {m.name: g.add("read_motion", f"motions/{m.name}", job.params_for("read_motion", m.params),
+                             bvh=_source(m, i)) for i, m in enumerate(job.motions)}
+    if opts.contour == "none":
+        raise JobError(f"{job.path}: key 'options.contour': the paper's figures compare contour removal; expected ffc or baseline")
+    col: dict[str, list[Node]] = {k: [] for k in ("prep", "clips", "contour", "inpaint", "classical", "classical_inp",
+                                                  "thin", "coarse", "cut", "colorize", "ab2", "ab1_with", "ab1_prep",
+                                                  "ab1_without")}
+    ab2_rows = []
+    for i, ch in enumerate(job.characters):
+        c = character_chain(g, job, opts, i, ch)
+        col["prep"].append(c.prepared)
+        clips = {}
+        for k, m in enumerate(job.motions):
+            for name, nodes in motion_chain(g, job, c, ch, m, k, motions[m.name]).items():
+                g.target(name, nodes)
+                if name.count("/") == 2:
+                    clips[name.split("/", 1)[1]] = nodes[0]
+        col["clips"].extend(clips.values())
+        col["contour"].append(c.inpainted.inputs["contour"])
+        col["inpaint"].append(c.inpainted)
+        cl = g.add("contour_mask_baseline", f"{ch.name}/classical", job.params_for("contour_mask_baseline", ch.params),
+                   prepared=c.prepared)
+        col["classical"].append(cl)
+        col["classical_inp"].append(g.add("inpaint", f"{ch.name}/classical", job.params_for("inpaint", ch.params),
+                                          prepared=c.prepared, contour=cl))
+        default = _variants(g, job, ch, c.prepared, c.inpainted, None, ch.name)
+        wrong_shape = g.add("coarse_shape", f"{ch.name}/wrong-shape",
+                            job.params_for("coarse_shape", ch.params, {"coarse_shape": opts.wrong_shape}),
+                            prepared=c.prepared, inpainted=c.inpainted)
+        wrong = _variants(g, job, ch, c.prepared, c.inpainted, wrong_shape, f"{ch.name}/wrong-shape")
+        col["ab2"].extend(default + wrong)
+        ab2_rows += [f"{ch.name}", f"{ch.name} (wrong)"]
+        thin = default[2].inputs["mesh"]
+        col["thin"].append(thin)
+        col["cut"].append(thin.inputs["mesh"])
+        col["coarse"].append(default[0].inputs["mesh"])
+        col["colorize"].append(default[2])
+        if ch.name in opts.ablation_characters:
+            _ablate_contours(g, job, opts, i, ch, motions, clips, ab1_motion, ab1_camera, col)
+    _figures(g, job, opts, col, ab2_rows, list(clips))
+    return g
+
+
+def _source(m, i):
+    from spinup.graph import Source
+
+    return Source(m.bvh, f"motions[{i}].bvh")
+
+
+def _ablate_contours(g, job, opts, i, ch, motions, clips, motion_name, camera, col) -> None:
+    """Add the chain without contour removal for `ch` and the one clip ab1 shows, both ways."""
+    lines = ch.model_copy(update={"name": f"{ch.name}-lines"})
+    c = character_chain(g, job, opts.model_copy(update={"contour": "none"}), i, lines)
+    k, m = next((k, m) for k, m in enumerate(job.motions) if m.name == motion_name)
+    made = motion_chain(g, job, c, lines, m, k, motions[m.name])
+    col["ab1_prep"].append(c.prepared)
+    col["ab1_without"].append(made[f"{lines.name}/{motion_name}/{camera}"][0])
+    col["ab1_with"].append(clips[f"{motion_name}/{camera}"])
+
+
+def _figures(g: Graph, job: Job, opts: PaperOptions, col: dict[str, list[Node]], ab2_rows: list[str],
+             clip_names: list[str]) -> None:
+    names = tuple(c.name for c in job.characters)
+    seeds = parse_seeds(opts.line_seeds)
+    synth = g.add("synth_bipeds", "paper/lines", job.params_for(
+        "synth_bipeds", {"synth_bipeds": {"start": seeds.start, "count": len(seeds)}}))
+
+    def fig(task: str, **inputs) -> Node:
+        return g.add(task, "paper", job.params_for(task, {task: _labels(task, names, ab2_rows, clip_names, opts)}),
+                     **inputs)
+
+    figures = [
+        fig("fig_teaser", prepared=col["prep"], clips=col["clips"]),
+        fig("fig_line_kinds", synth=synth, prepared=col["prep"], contour=col["contour"]),
+        fig("fig_contour_removal", prepared=col["prep"], learned=col["contour"], learned_inpainted=col["inpaint"],
+            classical=col["classical"], classical_inpainted=col["classical_inp"]),
+        fig("fig_mesh_stages", thin=col["thin"], coarse=col["coarse"], cut=col["cut"], colorize=col["colorize"]),
+        fig("fig_geometry_ablation", variants=col["ab2"]),
+    ]
+    if col["ab1_prep"]:
+        figures.append(fig("fig_contour_ablation", prepared=col["ab1_prep"], without=col["ab1_without"],
+                           with_removal=col["ab1_with"]))
+    index = g.add("paper_index", "paper", job.params_for("paper_index"), figures=figures)
+    g.target("paper", [index])
+
+
+def _labels(task: str, names: tuple[str, ...], ab2_rows: list[str], clip_names: list[str],
+            opts: PaperOptions) -> dict[str, Any]:
+    """Return the label params of a figure task (row and column names in input order)."""
+    if task == "fig_teaser":
+        return {"characters": names, "clips": tuple(clip_names)}
+    if task == "fig_geometry_ablation":
+        return {"rows": tuple(ab2_rows)}
+    if task == "fig_contour_ablation":
+        return {"characters": tuple(n for n in names if n in opts.ablation_characters)}
+    if task == "paper_index":
+        return {}
+    return {"characters": names}
