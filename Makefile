@@ -55,6 +55,7 @@ regress-update: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m tests.bench.run
 	$(PY) -m tests.bench.animate
+	$(PY) -m tests.bench.timing
 
 # Reproduce the shipped contour-detector weights (synthetic data -> train -> evaluate, all cached).
 weights: $(STAMP)

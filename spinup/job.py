@@ -69,6 +69,8 @@ class Character(_Strict):
     drawing: Path = Field(description="the drawing: PNG or JPEG, a scan or photo")
     mask: Path | None = Field(None, description="foreground mask, 0/255 PNG of the drawing's size")
     joints: Path | None = Field(None, description="2D joints in AnimatedDrawings char_cfg.yaml format")
+    retarget: Path | None = Field(None, description="AnimatedDrawings retarget config (e.g. four_legs.yaml) "
+                                  "for a non-biped joint tree")
     params: dict[str, dict[str, Any]] = Field(default_factory=dict, description="per-task overrides")
 
 
@@ -76,6 +78,7 @@ class Motion(_Strict):
     name: str = Field(pattern=NAME, description="target name of the motion")
     bvh: Path = Field(description="the motion, a BVH file")
     mapping: Path | None = Field(None, description="bone mapping file (TOML/JSON/YAML: target bone = source joint)")
+    retarget: Path | None = Field(None, description="AnimatedDrawings retarget config overriding the character's")
     params: dict[str, dict[str, Any]] = Field(default_factory=dict, description="per-task overrides")
 
 
@@ -186,7 +189,7 @@ def _check(job: Job, path: Path) -> Job:
             if group == "characters" and item.name in RESERVED:
                 raise JobError(f"{path}: key 'characters[{i}].name': {item.name!r} is reserved; choose another name")
             updates = {}
-            for field in ("drawing", "mask", "joints", "bvh", "mapping"):
+            for field in ("drawing", "mask", "joints", "bvh", "mapping", "retarget"):
                 p = getattr(item, field, None)
                 if p is None:
                     continue

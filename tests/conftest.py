@@ -83,3 +83,32 @@ class TextJob:
 @pytest.fixture
 def textjob(tmp_path: Path) -> TextJob:
     return TextJob(tmp_path)
+
+
+@pytest.fixture(scope="module")
+def catalog() -> None:
+    """Register the demo workflow's task catalog, as loading a job does, so `get_task(name)` finds every stage
+    whatever ran before (a module using it stands alone, not on a catalog some earlier module registered)."""
+    from spinup.task import register_catalog
+    from workflows.drawing_spinup import TASKS
+
+    register_catalog(TASKS)
+
+
+# docs/rig-retarget-render.md, motion consistency over the 25 demo pairs (full motions, 30 frames/s): worst mean over
+# any group 0.0001 deg, worst single frame 0.0014 deg (goal: mean <= 3 deg). Held with a 7-10x margin; the tiny
+# preset's few frames measure less than the quoted figures, so the bounds come from the claim, not the run.
+QUOTED_MEAN_DEG, QUOTED_WORST_DEG = 1e-3, 1e-2
+
+
+def assert_consistent(score: dict, frames: int) -> None:
+    """A retarget's consistency.json, scored on every one of its `frames`: the goal, and the worst bone on the
+    worst frame (not only the mean) against the quoted figures; the numpy solve to its float64 floor (see
+    tests/unit/test_retarget_solve.py)."""
+    groups = {k: g for k, g in score["groups"].items() if g["bones"]}
+    assert score["frames"] == frames and score["overall"]["bones"] == len(score["bones"]) > 0, score
+    assert score["overall"]["mean"] <= 3.0 and all(g["mean"] <= 3.0 for g in groups.values())  # the goal
+    assert all(g["mean"] <= QUOTED_MEAN_DEG for g in groups.values()), groups
+    worst = {b: v["max"] for b, v in score["bones"].items() if v["max"] > QUOTED_WORST_DEG}
+    assert score["overall"]["max"] <= QUOTED_WORST_DEG and not worst, (score["overall"], worst)
+    assert score["solve_overall"]["max"] <= 1e-5, score["solve_overall"]

@@ -1,13 +1,18 @@
 """Evaluate contour removal: learned FFC-ResNet vs the classical baseline (what `spinup eval contour` runs).
 
 Synthetic characters (seeds never used in training) have ground truth: precision, recall, F1, IoU.
-Real drawings (the job's characters) have none: overlays, and the stroke-coloured ink left in a band
-along the silhouette after inpainting, for both methods.
+Real drawings (the job's characters): overlays, and the stroke-coloured ink left in a band
+along the silhouette after inpainting, for both methods. With `real`, characters that have hand
+labels (tests/fixtures/contour_labels/<name>.png, issue 12) are also scored against them:
+precision / recall / F1 of M_c and the share of face ink kept (target `<name>/real`).
 
 [options]
 seeds = "100000:100064"   # synthetic held-out seeds A:B
 chunk = 50
+pen = 0.0                 # optional: held-out characters without interior pen linework (pre-issue-12 data)
 weights = "..."           # default: the shipped weights
+real = true               # also score the hand-labelled real drawings
+labels = "..."            # default: tests/fixtures/contour_labels
 """
 
 from __future__ import annotations
@@ -25,8 +30,14 @@ from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task nam
 from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
 
 
+LABELS = Path(__file__).resolve().parents[1] / "tests" / "fixtures" / "contour_labels"
+
+
 class Options(HeldoutOptions):
     weights: Path | None = Field(None, description="FFC weights file (default: the shipped one)")
+    real: bool = Field(False, description="also score the characters that have hand labels, flag")
+    labels: Path | None = Field(None, description="folder of hand labels <name>.png, <name>_ink.png, "
+                                "<name>_face.png (default: tests/fixtures/contour_labels)")
 
 
 def build(job: Job) -> Graph:
@@ -37,7 +48,9 @@ def build(job: Job) -> Graph:
         raise JobError(f"{job.path}: key 'options.weights': weights file not found: {weights}")
     w = Source(weights, "options.weights")
     g = Graph()
-    chunks = synth_chunks(g, job, parse_seeds(opts.seeds), opts.chunk, "heldout")
+    fixed = {} if opts.pen is None else {"pen": opts.pen}
+    chunks = synth_chunks(g, job, parse_seeds(opts.seeds), opts.chunk, "heldout", **fixed)
+    labels = job.resolve(opts.labels) if opts.labels else LABELS
     g.target("synthetic", [g.add("eval_contour", "synthetic", job.params_for("eval_contour"), data=chunks, weights=w)])
     for i, ch in enumerate(job.characters):
         where = f"characters[{i}]"
@@ -52,4 +65,10 @@ def build(job: Job) -> Graph:
         score = g.add("score_contour_removal", ch.name, job.params_for("score_contour_removal"), prepared=prep,
                       baseline=ib, learned=inf)
         g.target(ch.name, [score])
+        if opts.real and (labels / f"{ch.name}.png").is_file():
+            files = {k: Source(labels / f"{ch.name}{suffix}.png", f"options.labels ({ch.name}{suffix}.png)")
+                     for k, suffix in (("label", ""), ("ink", "_ink"), ("face", "_face"))}
+            real = g.add("score_contour_real", f"{ch.name}/real", job.params_for("score_contour_real"),
+                         prepared=prep, contour=cf, inpainted=inf, **files)
+            g.target(f"{ch.name}/real", [real])
     return g

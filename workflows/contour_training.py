@@ -8,6 +8,7 @@ learned model and of the classical baseline). Ship the result with `make weights
 train_seeds = "0:400"           # seeds A:B (B excluded) used for training
 heldout_seeds = "100000:100064" # seeds for evaluation only
 chunk = 200                     # characters per cached generator task
+init_weights = "tasks/weights/contour_ffc.pt"  # optional: fine-tune these weights (path from the job file)
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from typing import Annotated
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
-from spinup.graph import Graph, Node
+from spinup.graph import Graph, Node, Source
 from spinup.job import Job
 from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
 from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
@@ -40,6 +41,8 @@ class HeldoutOptions(BaseModel):
 
     seeds: Seeds = Field("100000:100064", description="synthetic held-out seeds A:B")
     chunk: int = Field(50, ge=1, le=1000, description="characters per generator task, count")
+    pen: float | None = Field(None, ge=0, le=1, description="synth_bipeds `pen` of the held-out characters "
+                              "(default: the generator's; 0 = the data before issue 12), fraction")
 
 
 class Options(BaseModel):
@@ -48,6 +51,7 @@ class Options(BaseModel):
     train_seeds: Seeds = Field("0:400", description="training seeds A:B")
     heldout_seeds: Seeds = Field("100000:100064", description="held-out seeds A:B, disjoint from training")
     chunk: int = Field(200, ge=1, le=1000, description="characters per generator task, count")
+    init_weights: str | None = Field(None, description="weights.pt to fine-tune from (default: train from scratch)")
 
 
 def synth_chunks(g: Graph, job: Job, seeds: range, chunk: int, label: str, **fixed) -> list[Node]:
@@ -71,7 +75,16 @@ def build(job: Job) -> Graph:
     g = Graph()
     data = synth_chunks(g, job, train, opts.chunk, "data")
     heldout = synth_chunks(g, job, held, opts.chunk, "heldout")
-    model = g.add("train_contour", "train", job.params_for("train_contour"), data=data)
+    init = None
+    if opts.init_weights:
+        path = job.resolve(opts.init_weights)
+        if not path.is_file():
+            from spinup.errors import JobError
+
+            raise JobError(f"{job.path}: key 'options.init_weights': weights file not found: {path}; "
+                           "expected a weights.pt written by train_contour")
+        init = Source(path, "options.init_weights")
+    model = g.add("train_contour", "train", job.params_for("train_contour"), data=data, init=init)
     ev = g.add("eval_contour", "eval", job.params_for("eval_contour"), data=heldout, weights=model)
     g.target("data", data)
     g.target("heldout", heldout)

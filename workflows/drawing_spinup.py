@@ -101,6 +101,7 @@ class CharacterNodes:
     texture: Node
     outline: Node
     rest: Node  # the stylised rest-pose keyframe: style preservation is judged on it
+    index: int = 0  # the character's position in the job file
 
 
 def character_chain(g: Graph, job: Job, opts: Options, i: int, ch: Character) -> CharacterNodes:
@@ -122,7 +123,7 @@ def character_chain(g: Graph, job: Job, opts: Options, i: int, ch: Character) ->
     outl = g.add("train_outline", ch.name, job.params_for("train_outline", ch.params), keyframe=key, prepared=prep,
                  texture=tex, vgg=vgg)
     rest = g.add("stylize", ch.name, job.params_for("stylize", ch.params), frames=key, texture=tex, outline=outl)
-    return CharacterNodes(prep, inp, mesh, rig, key, tex, outl, rest)
+    return CharacterNodes(prep, inp, mesh, rig, key, tex, outl, rest, i)
 
 
 def motion_chain(g: Graph, job: Job, c: CharacterNodes, ch: Character, m: Motion, i: int, motion: Node
@@ -130,7 +131,9 @@ def motion_chain(g: Graph, job: Job, c: CharacterNodes, ch: Character, m: Motion
     """Add retargeting of one motion and its render per camera; return the nodes of each target."""
     target = f"{ch.name}/{m.name}"
     anim = g.add("retarget", target, job.params_for("retarget", ch.params, m.params), rig=c.rig, motion=motion,
-                 mesh=c.mesh, mapping=Source(m.mapping, f"motions[{i}].mapping") if m.mapping else None)
+                 mesh=c.mesh, mapping=Source(m.mapping, f"motions[{i}].mapping") if m.mapping else None,
+                 config=(Source(m.retarget, f"motions[{i}].retarget") if m.retarget
+                         else Source(ch.retarget, f"characters[{c.index}].retarget") if ch.retarget else None))
     out = {target: [anim]}
     for cam in job.cameras:
         camera = {"render": {"azimuth": cam.azimuth, "elevation": cam.elevation, "orbit": cam.orbit}}

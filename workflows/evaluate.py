@@ -46,20 +46,53 @@ def geometry_table(doc: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def contour(store: Store, executor, on_event, *, seeds: str, job: Path | None, weights: Path | None) -> dict[str, Any]:
-    """Evaluate contour removal on synthetic seeds and the job's drawings; return the results document."""
-    options: dict[str, Any] = {"seeds": seeds}
+def contour(store: Store, executor, on_event, *, seeds: str, job: Path | None, weights: Path | None,
+            real: bool = False, pen: float | None = None, overlays: Path | None = None) -> dict[str, Any]:
+    """Evaluate contour removal on synthetic seeds and the job's drawings; return the results document.
+
+    With `real`, also score the hand-labelled drawings (doc["labelled"]); with `overlays`, write every
+    real drawing's overlay PNGs into that folder (<name>_band.png, <name>_labelled.png)."""
+    options: dict[str, Any] = {"seeds": seeds, "real": real}
+    if pen is not None:
+        options["pen"] = pen
     if weights is not None:
         options["weights"] = str(Path(weights).absolute())
     done = _run(store, executor, on_event, "workflows.contour_eval", options, job)
     doc: dict[str, Any] = {"seeds": seeds, "synthetic": None, "real": {}}
+    if real:
+        doc["labelled"] = {}
     for nid, o in done.items():
         if o.node.task == "eval_contour" and o.outputs:
             doc["synthetic"] = _read_json(store, o, "metrics.json")
         elif o.node.task == "score_contour_removal" and o.outputs:
             doc["real"][o.node.target] = _read_json(store, o, "score.json")
             doc["real"][o.node.target]["overlay"] = o.outputs["entries"]["overlay.png"]["digest"]
+        elif o.node.task == "score_contour_real" and o.outputs:
+            name = o.node.target.split("/")[0]
+            doc["labelled"][name] = _read_json(store, o, "score.json")
+            doc["labelled"][name]["overlay"] = o.outputs["entries"]["overlay.png"]["digest"]
+    doc["real"] = dict(sorted(doc["real"].items()))
+    if real:
+        doc["labelled"] = dict(sorted(doc["labelled"].items()))
+    if real and doc["labelled"]:
+        doc["labelled_summary"] = labelled_summary(doc["labelled"])
+    if overlays is not None:
+        overlays.mkdir(parents=True, exist_ok=True)
+        for kind, rows in (("band", doc["real"]), ("labelled", doc.get("labelled", {}))):
+            for name, r in rows.items():
+                (overlays / f"{name}_{kind}.png").write_bytes(store.objects.read_bytes(r["overlay"]))
     return doc
+
+
+def labelled_summary(rows: dict[str, dict[str, Any]]) -> dict[str, float]:
+    """Pool the hand-labelled drawings: pixel P/R/F1 over all of them, median and minimum face ink kept."""
+    import statistics
+
+    from tasks.common.scores import scores
+
+    pooled = scores(*(sum(r["counts"][k] for r in rows.values()) for k in ("tp", "fp", "fn")))
+    kept = [r["face_kept"] for r in rows.values()]
+    return {**pooled, "face_kept_median": statistics.median(kept), "face_kept_min": min(kept)}
 
 
 def contour_table(doc: dict[str, Any]) -> str:
@@ -78,6 +111,16 @@ def contour_table(doc: dict[str, Any]) -> str:
         lines.append(f"{'character':<12}{'drawing':>9}{'baseline':>10}{'ffc':>9}")
         for name, r in doc["real"].items():
             lines.append(f"{name:<12}{r['ink']['drawing']:>9.3f}{r['ink']['baseline']:>10.3f}{r['ink']['ffc']:>9.3f}")
+    if doc.get("labelled"):
+        lines.append("")
+        lines.append("real drawings against hand labels (tests/fixtures/contour_labels): FFC M_c pixels; "
+                     "face ink kept after inpainting")
+        lines.append(f"{'character':<12}{'precision':>11}{'recall':>9}{'F1':>9}{'face kept':>11}")
+        for name, r in doc["labelled"].items():
+            lines.append(f"{name:<12}{r['precision']:>11.3f}{r['recall']:>9.3f}{r['f1']:>9.3f}{r['face_kept']:>11.3f}")
+        s = doc["labelled_summary"]
+        lines.append(f"{'pooled':<12}{s['precision']:>11.3f}{s['recall']:>9.3f}{s['f1']:>9.3f}"
+                     f"{s['face_kept_median']:>11.3f}  (face kept: median; min {s['face_kept_min']:.3f})")
     return "\n".join(lines)
 
 
@@ -218,6 +261,12 @@ def command(add_parser) -> None:
     ev.add_argument("--job", type=Path, default=None, help="real drawings (and motions) to score (default: the bundled demo job)")
     ev.add_argument("--weights", type=Path, default=None, help="FFC weights (default: the shipped ones)")
     ev.add_argument("--json", type=Path, default=None, metavar="FILE", help="also write the results as JSON")
+    ev.add_argument("--real", action="store_true",
+                    help="contour: also score the real drawings against their hand labels (P/R/F1, face ink kept)")
+    ev.add_argument("--pen", type=float, default=None,
+                    help="contour: interior pen linework chance of the synthetic held-out characters (0 = pre-issue-12)")
+    ev.add_argument("--overlays", type=Path, default=None, metavar="DIR",
+                    help="contour: write the real drawings' overlays (kept ink green, removed red) into DIR")
     ev.add_argument("--sheet", type=Path, default=None, metavar="PNG",
                     help="motion: also render every clip from the front at 2 fps and write a contact sheet")
     ev.add_argument("-j", "--jobs", type=int, default=2)
@@ -234,7 +283,8 @@ def run_eval(args) -> int:
     try:
         if args.what == "contour":
             doc = contour(open_store(args), executor, console, seeds=args.seeds or "100000:100064",
-                           job=args.job, weights=args.weights)
+                           job=args.job, weights=args.weights, real=args.real, pen=args.pen,
+                           overlays=args.overlays)
         elif args.what == "style":
             doc = style(open_store(args), executor, console, job=args.job)
         elif args.what == "motion":

@@ -7,7 +7,8 @@ geometry variants on the default and on a deliberately wrong coarse shape, and (
 figure tasks of tasks/figures/ and `paper_index` (index.html with every figure and caption).
 
 [options]   (every option of workflows.drawing_spinup, plus)
-ablation_characters = ["char1"]      # ab1 re-trains both U-Nets without contour removal for these
+ablation_characters = ["char1"]      # ab1 re-trains both U-Nets without contour removal for these; the
+                                     # failure case re-renders their ab1 clip at a too-low edge threshold
 ab1_clip = "dab/side"                # the motion/camera whose frames ab1 shows (default: first motion, last camera)
 wrong_shape = {blur = 8.0, grow = 8.0, min_half_depth = 24.0}   # coarse_shape overrides of ab2's wrong shape
 line_seeds = "100000:100002"         # synthetic bipeds (held-out seeds) shown with exact line labels
@@ -37,6 +38,8 @@ class PaperOptions(Options):
     wrong_shape: dict[str, Any] = Field(default_factory=lambda: {"blur": 8.0, "grow": 8.0, "min_half_depth": 24.0},
                                         description="coarse_shape parameters of ab2's wrong coarse shape")
     line_seeds: str = Field("100000:100002", description="synthetic held-out seeds A:B shown with their line labels")
+    low_edge_threshold: float = Field(0.007, gt=0, description="the failure case's too-low render sobel_threshold, "
+                                      "fraction of the side per pixel (default 0.02)")
 
 
 def _variants(g: Graph, job: Job, ch, prep: Node, inp: Node, shape: Node | None, prefix: str) -> list[Node]:
@@ -59,7 +62,8 @@ def build(job: Job) -> Graph:
         raise JobError(f"{job.path}: key 'options.contour': the paper's figures compare contour removal; expected ffc or baseline")
     col: dict[str, list[Node]] = {k: [] for k in ("prep", "clips", "contour", "inpaint", "classical", "classical_inp",
                                                   "thin", "coarse", "cut", "colorize", "ab2", "ab1_with", "ab1_prep",
-                                                  "ab1_without")}
+                                                  "ab1_without", "fail_normal_render", "fail_normal",
+                                                  "fail_low_render", "fail_low")}
     ab2_rows = []
     for i, ch in enumerate(job.characters):
         c = character_chain(g, job, opts, i, ch)
@@ -92,6 +96,7 @@ def build(job: Job) -> Graph:
         col["colorize"].append(default[2])
         if ch.name in opts.ablation_characters:
             _ablate_contours(g, job, opts, i, ch, motions, clips, ab1_motion, ab1_camera, col)
+            _low_edges(g, job, opts, ch, c, clips, ab1_motion, ab1_camera, col)
     _figures(g, job, opts, col, ab2_rows, list(clips))
     return g
 
@@ -100,6 +105,20 @@ def _source(m, i):
     from spinup.graph import Source
 
     return Source(m.bvh, f"motions[{i}].bvh")
+
+
+def _low_edges(g, job, opts, ch, c, clips, motion_name, camera, col) -> None:
+    """Add the ab1 clip rendered again at a too-low edge threshold (the failure-case figure)."""
+    enc = clips[f"{motion_name}/{camera}"]
+    frames = enc.inputs["frames"]
+    params = frames.params.model_copy(update={"sobel_threshold": opts.low_edge_threshold})
+    where = f"{frames.target}/low-edge-threshold"
+    low = g.add("render", where, params, **frames.inputs)
+    styl = g.add("stylize", where, enc.inputs["stylized"].params, frames=low, texture=c.texture, outline=c.outline)
+    col["fail_normal_render"].append(frames)
+    col["fail_normal"].append(enc)
+    col["fail_low_render"].append(low)
+    col["fail_low"].append(g.add("encode", where, enc.params, stylized=styl, frames=low, prepared=c.prepared))
 
 
 def _ablate_contours(g, job, opts, i, ch, motions, clips, motion_name, camera, col) -> None:
@@ -135,6 +154,8 @@ def _figures(g: Graph, job: Job, opts: PaperOptions, col: dict[str, list[Node]],
     if col["ab1_prep"]:
         figures.append(fig("fig_contour_ablation", prepared=col["ab1_prep"], without=col["ab1_without"],
                            with_removal=col["ab1_with"]))
+        figures.append(fig("fig_failure", normal_render=col["fail_normal_render"], normal=col["fail_normal"],
+                           low_render=col["fail_low_render"], low=col["fail_low"]))
     index = g.add("paper_index", "paper", job.params_for("paper_index"), figures=figures)
     g.target("paper", [index])
 
@@ -148,6 +169,8 @@ def _labels(task: str, names: tuple[str, ...], ab2_rows: list[str], clip_names: 
         return {"rows": tuple(ab2_rows)}
     if task == "fig_contour_ablation":
         return {"characters": tuple(n for n in names if n in opts.ablation_characters)}
+    if task == "fig_failure":
+        return {"characters": tuple(n for n in names if n in opts.ablation_characters), "low": opts.low_edge_threshold}
     if task == "paper_index":
         return {}
     return {"characters": names}

@@ -23,7 +23,7 @@ from workflows.drawing_spinup import EXPORTS, Options  # noqa: F401  (the same o
 from workflows.presets import PRESETS  # noqa: F401
 
 CHECK_TASKS = ("check_prepare", "check_mesh", "check_style", "check_motion", "check_clip")
-TASKS = {**base.TASKS, **{t: "workflows.regress_checks" for t in CHECK_TASKS}}
+TASKS = base.TASKS  # the check tasks are in tasks/evaluation/regress_checks.py, catalogued in tasks.STAGES
 
 
 @dataclass(frozen=True)

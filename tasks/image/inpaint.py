@@ -3,6 +3,10 @@
 M_inpaint = M_c ∪ (1 − M); I' = FastMarching(I, M_inpaint) (Telea 2004); I_inpaint = I'·M + I·(1 − M).
 Inpainting the background together with the contour makes the contour's pixels fill from the
 character's interior only, never from the paper around it.
+
+Stick parts (issue 12): where a part of the mask is no wider than `stick` stroke widths (stick arms
+and legs, antennae), the stroke *is* the part. Inpainting it from the paper would make the limb
+vanish, so its pixels are left out of M_inpaint and keep their ink as the part's colour.
 """
 
 from __future__ import annotations
@@ -25,31 +29,74 @@ class InpaintParams(Params):
 
     dilate: float = Field(2.0, ge=0, le=50, description="growth of M_c that covers the strokes' soft edges, pixels")
     radius: float = Field(5.0, gt=0, le=50, description="Telea neighbourhood radius, pixels")
+    stick: float = Field(2.0, ge=0, le=10, description="parts of the mask no wider than this many stroke widths "
+                         "keep their ink instead of being inpainted (0 = off), ratio")
 
 
-def inpaint_mask(mask: np.ndarray, contour: np.ndarray, dilate: float) -> np.ndarray:
-    """M_inpaint: (H, W) bool `contour` grown by `dilate` pixels, united with the background of `mask`."""
+def stroke_width(contour: np.ndarray) -> float:
+    """Typical width of the (H, W) bool contour strokes, pixels: footprint area over centre-line length."""
     import cv2
     import numpy as np
+
+    if not contour.any():
+        return 0.0
+    centre = cv2.ximgproc.thinning(contour.astype(np.uint8) * 255) > 0
+    return float(contour.sum() / max(int(centre.sum()), 1))
+
+
+def stick_parts(mask: np.ndarray, contour: np.ndarray, stick: float, grow: float = 2.0) -> np.ndarray:
+    """(H, W) bool pixels of `mask` in parts that are strokes and nothing else (stick limbs, antennae).
+
+    The part's interior is what is left of the mask without the contour strokes (grown by `grow`
+    pixels, the inpainting's dilation, to drop their soft edges), kept only where a
+    disc one stroke width across fits (an opening: the paper slivers a mask leaves beside a stick
+    arm are no interior). Mask pixels farther than `stick` stroke widths from any interior belong to
+    a part no wider than about `stick` strokes: the stroke is the part."""
+    import cv2
+    import numpy as np
+
+    w = stroke_width(contour)
+    if w <= 0 or stick <= 0:
+        return np.zeros_like(mask)
+    r = max(int(np.ceil(w / 2)), 1)
+    g = max(int(round(grow)), 0)
+    ring = cv2.dilate(contour.astype(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * g + 1,) * 2)) > 0
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+    core = cv2.morphologyEx((mask & ~ring).astype(np.uint8), cv2.MORPH_OPEN, disc) > 0
+    if not core.any():
+        return mask.copy()
+    far = cv2.distanceTransform((~core).astype(np.uint8), cv2.DIST_L2, 5)
+    return mask & (far > stick * w)
+
+
+def inpaint_mask(mask: np.ndarray, contour: np.ndarray, dilate: float, keep: np.ndarray | None = None) -> np.ndarray:
+    """M_inpaint: (H, W) bool `contour` grown by `dilate` pixels, less the `keep` pixels (stick parts),
+    united with the background of `mask`."""
+    import cv2
 
     r = int(round(dilate))
     grown = contour
     if r > 0:
         disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
-        grown = cv2.dilate(contour.astype(np.uint8), disc) > 0
+        grown = cv2.dilate(contour.astype("uint8"), disc) > 0
+    if keep is not None:
+        grown = grown & ~keep
     return grown | ~mask
 
 
 def remove_contours(
-    rgb: np.ndarray, mask: np.ndarray, contour: np.ndarray, dilate: float = 2.0, radius: float = 5.0
+    rgb: np.ndarray, mask: np.ndarray, contour: np.ndarray, dilate: float = 2.0, radius: float = 5.0,
+    stick: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Inpaint the (H, W) bool `contour` of an (H, W, 3) uint8 drawing with (H, W) bool `mask`.
+    """Inpaint the (H, W) bool `contour` of an (H, W, 3) uint8 drawing with (H, W) bool `mask`; parts
+    no wider than `stick` stroke widths keep their ink (0 = none do).
 
     Returns I_inpaint, (H, W, 3) uint8, and M_inpaint, (H, W) bool."""
     import cv2
     import numpy as np
 
-    m_in = inpaint_mask(mask, contour, dilate)
+    keep = stick_parts(mask, contour, stick, dilate) if stick > 0 else None
+    m_in = inpaint_mask(mask, contour, dilate, keep)
     if m_in.all():  # nothing known to fill from: keep the drawing
         return rgb.copy(), m_in
     filled = cv2.inpaint(np.ascontiguousarray(rgb), m_in.astype(np.uint8) * 255, float(radius), cv2.INPAINT_TELEA)
@@ -90,7 +137,7 @@ def inpaint(ctx: TaskContext, params: InpaintParams, prepared: Path, contour: Pa
     h, w = mask.shape
     mc = read_contour(Path(contour) / "contour_mask.png", (w, h)) if contour is not None else np.zeros_like(mask)
     k = max(h, w) / REFERENCE_SIDE
-    result, m_in = remove_contours(rgb, mask, mc, params.dilate * k, params.radius * k)
+    result, m_in = remove_contours(rgb, mask, mc, params.dilate * k, params.radius * k, params.stick)
     write_png(ctx.out / "inpainted.png", result)
     write_png(ctx.out / "inpaint_mask.png", m_in)
     write_png(ctx.out / "overlay.png", inpaint_overlay(rgb, result, mask, m_in))

@@ -14,7 +14,8 @@ from typing import TYPE_CHECKING
 
 from spinup.errors import InputError
 from spinup.task import Field, Params, TaskContext, task
-from tasks.common.joints import PARENTS, draw_skeleton, joints_array, joints_dict, read_joints
+from tasks.common.joint_tree import draw_tree, joint_names, read_tree, tree_array
+from tasks.common.joints import JOINT_NAMES, PARENTS, draw_skeleton, joints_array, joints_dict, read_joints
 from tasks.common.raster import (
     SquareCrop,
     composite_over_white,
@@ -141,7 +142,12 @@ def prepare(
     rgb, alpha = read_rgba(drawing, "drawing")
     h, w = rgb.shape[:2]
     given = read_mask(mask, "mask", (w, h)) if mask is not None else None
-    xy = joints_array(read_joints(joints, (w, h), "joints")) if joints is not None else None
+    tree, xy = None, None
+    if joints is not None and set(joint_names(joints, "joints")) <= set(JOINT_NAMES):  # the biped, as before
+        xy = joints_array(read_joints(joints, (w, h), "joints"))
+    elif joints is not None:  # any other joint tree (tasks.common.joint_tree): a quadruped, a six-armed bug, ...
+        tree = read_tree(joints, (w, h), "joints")
+        xy = tree_array(tree)
     fg, source = choose_mask(rgb, alpha, given, params)
     if not fg.any():
         raise InputError(
@@ -153,7 +159,28 @@ def prepare(
     prep = prepare_arrays(rgb, fg, xy, params.resolution, params.margin)
     write_png(ctx.out / "drawing.png", prep.drawing)
     write_png(ctx.out / "mask.png", prep.mask)
-    doc = joints_document(prep, (w, h), source)
+    if tree is None:
+        doc = joints_document(prep, (w, h), source)
+        drawn = overlay(prep.drawing, prep.mask, prep.joints)
+    else:
+        doc = tree_document(prep, tree, (w, h), source)
+        drawn = draw_tree(draw_outline(prep.drawing, prep.mask, (255, 170, 0), 2), tree.names, tree.parents,
+                          prep.joints, max(2, prep.drawing.shape[0] // 128))
     (ctx.out / "joints.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
-    write_png(ctx.out / "overlay.png", overlay(prep.drawing, prep.mask, prep.joints))
+    write_png(ctx.out / "overlay.png", drawn)
+
+
+def tree_document(prep: Prepared, tree, source_size: tuple[int, int], mask_source: str) -> dict:
+    """joints.json of a non-biped joint tree: every joint by name, its parents, "tree": true."""
+    ox, oy = prep.crop.offset
+    return {
+        "joints": {n: [round(float(x), 3), round(float(y), 3)] for n, (x, y) in zip(tree.names, prep.joints)},
+        "parents": dict(tree.parents),
+        "tree": True,
+        "estimated": False,
+        "transform": {"scale": round(prep.crop.scale, 12), "offset": [round(ox, 9), round(oy, 9)]},
+        "size": [prep.drawing.shape[1], prep.drawing.shape[0]],
+        "source_size": list(source_size),
+        "mask_source": mask_source,
+    }
 

@@ -10,7 +10,6 @@ warm-up and cosine decay; the checkpoint with the best F1 on held-out characters
 from __future__ import annotations
 
 import json
-import os
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -26,7 +25,7 @@ if TYPE_CHECKING:
 
 
 class TrainContourParams(Params):
-    """Training settings; the run uses every CPU core (torch threads = os.cpu_count())."""
+    """Training settings; the run uses SPINUP_THREADS torch threads, else every CPU core (torch_threads())."""
 
     seed: int = Field(0, ge=0, description="seed of every random choice: init, split, crops, jitter, count")
     steps: int = Field(2000, ge=1, description="optimiser steps, count")
@@ -65,7 +64,8 @@ def load_arrays(samples: list[Path], sources: bool = False) -> dict[str, np.ndar
     """Stack samples into rgb (N, H, W, 3) uint8, mask (N, H, W) bool, contour (N, H, W) bool.
 
     With `sources`, also the re-stroking inputs albedo (N, H, W, 3) uint8, silhouette and edges
-    (N, H, W) bool, when every sample has them."""
+    (N, H, W) bool, when every sample has them, and the interior pen lines pen (N, H, W) bool
+    (empty for samples without pen.png)."""
     import numpy as np
 
     from tasks.common.raster import read_gray, read_rgba
@@ -80,6 +80,8 @@ def load_arrays(samples: list[Path], sources: bool = False) -> dict[str, np.ndar
         out["albedo"] = np.stack([read_rgba(s / names[0], "albedo")[0] for s in samples])
         out["silhouette"] = np.stack([read_gray(s / names[1], "silhouette") > 127 for s in samples])
         out["edges"] = np.stack([read_gray(s / names[2], "edges") > 127 for s in samples])
+        out["pen"] = np.stack([read_gray(s / "pen.png", "pen") > 127 if (s / "pen.png").is_file()
+                               else np.zeros(out["mask"].shape[1:], bool) for s in samples])
     return out
 
 
@@ -88,8 +90,9 @@ def restroke(arrays: dict[str, np.ndarray], rng) -> None:
     from tasks.synth.contour_strokes import draw_contour_strokes
 
     i = int(rng.integers(len(arrays["mask"])))
+    pen = arrays["pen"][i] if "pen" in arrays else None
     arrays["rgb"][i], arrays["mask"][i], arrays["contour"][i] = draw_contour_strokes(
-        arrays["albedo"][i], arrays["silhouette"][i], arrays["edges"][i], rng)
+        arrays["albedo"][i], arrays["silhouette"][i], arrays["edges"][i], rng, pen=pen)
 
 
 def sample_batch(arrays: dict[str, np.ndarray], n: int, crop: int, jitter: float, rng) -> tuple[Any, Any, Any]:
@@ -162,10 +165,13 @@ def half_state(model) -> dict:
             for k, v in model.state_dict().items()}
 
 
-@task(params=TrainContourParams, inputs=("data",), outputs=("weights.pt", "metrics.json"),
+@task(params=TrainContourParams, inputs=("data",), optional=("init",), outputs=("weights.pt", "metrics.json"),
       libraries=("torch", "numpy", "opencv-contrib-python-headless"))
-def train_contour(ctx: TaskContext, params: TrainContourParams, data: Path) -> None:
-    """Train the contour FFC-ResNet on synth_bipeds outputs under `data`; write weights.pt and metrics.json."""
+def train_contour(ctx: TaskContext, params: TrainContourParams, data: Path, init: Path | None = None) -> None:
+    """Train the contour FFC-ResNet on synth_bipeds outputs under `data`; write weights.pt and metrics.json.
+
+    With `init` (a weights.pt of the same architecture) training fine-tunes those weights instead of
+    starting from a random initialisation; the width/blocks/... params must then match its config."""
     import math
 
     import numpy as np
@@ -175,7 +181,9 @@ def train_contour(ctx: TaskContext, params: TrainContourParams, data: Path) -> N
 
     t_start = time.perf_counter()
     data = Path(data)
-    torch.set_num_threads(os.cpu_count() or 1)
+    from tasks.common.torch_model import torch_threads
+
+    torch.set_num_threads(torch_threads())
     torch.manual_seed(params.seed)
     rng = np.random.default_rng(params.seed)
     train_s, val_s = load_split(data, params.val_seeds, rng)
@@ -192,7 +200,17 @@ def train_contour(ctx: TaskContext, params: TrainContourParams, data: Path) -> N
 
     cfg = dict(width=params.width, blocks=params.blocks, downsamples=params.downsamples, ratio=params.ratio,
                max_width=params.max_width, skip=params.skip)
-    model = build(**cfg).to(memory_format=torch.channels_last)
+    model = build(**cfg)
+    if init is not None:
+        from tasks.common.torch_model import load_network
+        from tasks.image.contour_mask import _EXPECTED
+
+        start, _ = load_network(Path(init), "init", FORMAT, "spinup FFC contour model", _EXPECTED, build)
+        if start.config != model.config:
+            raise InputError(f"init: {init} was trained with {start.config}; expected the params' {model.config}")
+        model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in start.state_dict().items()})
+        print(f"fine-tuning from {init}", flush=True)
+    model = model.to(memory_format=torch.channels_last)
     opt = torch.optim.AdamW(model.parameters(), lr=params.lr, weight_decay=params.weight_decay)
     warm = max(1, int(params.warmup * params.steps))
 
@@ -243,7 +261,7 @@ def train_contour(ctx: TaskContext, params: TrainContourParams, data: Path) -> N
     doc = {
         "format": FORMAT, "config": model.config, "parameters": n_parameters(model),
         "train_samples": len(train_s), "val_samples": [str(p.relative_to(data)) for p in val_s],
-        "best_step": best["step"], "val": best["scores"], "curve": curve,
+        "init": init is not None, "best_step": best["step"], "val": best["scores"], "curve": curve,
         "train_seconds": round(train_seconds, 2), "val_seconds": round(val_seconds, 2),
         "steps_per_second": round(params.steps / train_seconds, 4),
         "seconds": round(time.perf_counter() - t_start, 2), "threads": torch.get_num_threads(),

@@ -60,12 +60,12 @@ def measured_consistency(arm_ob, names: list[str], src_dirs: np.ndarray, mapped:
 
 
 @task(
-    params=RetargetParams, inputs=("rig", "motion", "mesh"), optional=("mapping",),
+    params=RetargetParams, inputs=("rig", "motion", "mesh"), optional=("mapping", "config"),
     outputs=("animation.npz", "consistency.json", "animated.glb", "animated.fbx"),
     libraries=("numpy", "bpy"),
 )
 def retarget(ctx: TaskContext, params: RetargetParams, rig: Path, motion: Path, mesh: Path,
-             mapping: Path | None = None) -> None:
+             mapping: Path | None = None, config: Path | None = None) -> None:
     """Retarget the motion onto the rig; write the pose keys, the consistency score and GLB/FBX."""
     import numpy as np
 
@@ -79,8 +79,15 @@ def retarget(ctx: TaskContext, params: RetargetParams, rig: Path, motion: Path, 
     doc, idx, wt = load_rig(rig)
     with np.load(Path(motion) / "motion.npz") as z:
         arrays = {k: z[k] for k in z.files}
-    user = load_mapping(mapping) if mapping is not None else None
-    res = solve(arrays, doc, user, params.fps, params.start_s, params.end_s, params.facing)
+    if doc.get("tree"):  # any other joint tree, with its AnimatedDrawings retarget config or the default mapping
+        from tasks.common.joint_tree import read_retarget_config
+        from tasks.motion.tree_retarget import retarget_tree
+
+        cfg = read_retarget_config(config) if config is not None else None
+        res = retarget_tree(arrays, doc, cfg, params.fps, params.start_s, params.end_s, params.facing)
+    else:
+        user = load_mapping(mapping) if mapping is not None else None
+        res = solve(arrays, doc, user, params.fps, params.start_s, params.end_s, params.facing)
     names = [b["name"] for b in doc["bones"]]
     order = [list(res.bones).index(n) for n in names]
     world, src_dirs, mapped = res.rotations[:, order], res.src_dirs[:, order], res.mapped[order]

@@ -265,13 +265,17 @@ def face_camera(motion: Mapping, rot: "np.ndarray", trans: "np.ndarray", M: "np.
 
 
 def retarget(motion: Mapping, rig: Mapping, mapping: Mapping[str, str | None] | None = None, fps: float = 30.0,
-             start_s: float = 0.0, end_s: float | None = None, facing: str = "first_frame") -> Retargeted:
+             start_s: float = 0.0, end_s: float | None = None, facing: str = "first_frame",
+             reference: str = "auto") -> Retargeted:
     """Retarget motion.npz arrays onto a rig.json dict at fps over [start_s, end_s] seconds.
 
     motion: {names, parents, offsets, rotations (F0, J, 4), translations (F0, J, 3), end_parents,
     end_offsets, frame_time}; mapping: user overrides {target bone: source joint or None};
     facing: "first_frame" turns the motion so the character faces the front camera when the clip
-    starts, "rest" keeps the facing of the source's rest pose.
+    starts, "rest" keeps the facing of the source's rest pose. reference: what s0, Q and the up/facing
+    axes are measured against: "rest" (the BVH's zero rotation), "first_frame" (the file's first posed
+    frame: independent of how the file chose its joint frames; a Rokoko export's zero rotation is no
+    T-pose), "auto" (the rest, unless its left and right coincide across its up axis: then the first frame).
     """
     import numpy as np
 
@@ -282,8 +286,27 @@ def retarget(motion: Mapping, rig: Mapping, mapping: Mapping[str, str | None] | 
     ix = smap.index
     rest_j, rest_e = rest_pose(parents, motion["offsets"], end_parents, np.asarray(motion["end_offsets"]).reshape(-1, 3))
     ends = source_ends(names, parents, end_parents, rest_j, rest_e, ix)
-    M = align_axes(rest_j, ix["Hips"], ix["Head"], ix["LeftUpLeg"], ix["RightUpLeg"])
-    rest_pts = np.concatenate([rest_j, rest_e]) @ M.T
+    if reference not in ("auto", "rest", "first_frame"):
+        raise InputError(f"retarget: reference {reference!r}; expected auto, rest or first_frame")
+    if reference == "auto":
+        try:
+            align_axes(rest_j, ix["Hips"], ix["Head"], ix["LeftUpLeg"], ix["RightUpLeg"])
+            reference = "rest"
+        except InputError:
+            reference = "first_frame"
+    ref_wq = None
+    if reference == "rest":
+        M = align_axes(rest_j, ix["Hips"], ix["Head"], ix["LeftUpLeg"], ix["RightUpLeg"])
+        rest_pts = np.concatenate([rest_j, rest_e]) @ M.T
+    else:  # up and facing from the posed skeleton (tasks.motion.tree_retarget.posed_axes)
+        from tasks.motion.tree_retarget import posed_axes
+
+        r0, t0_ = np.asarray(motion["rotations"], float)[:1], np.asarray(motion["translations"], float)[:1]
+        raw, _ = _source_pose(motion, r0, t0_, np.eye(3))
+        M = posed_axes(raw[0], ix["Hips"], ix["Head"], [ix["LeftUpLeg"], ix["LeftArm"]],
+                       [ix["RightUpLeg"], ix["RightArm"]])
+        ref, ref_wq = _source_pose(motion, r0, t0_, M)
+        rest_pts, ref_wq = ref[0], ref_wq[0]
 
     bones, bparents, h0, t0 = rig_arrays(rig)
     lacking = [b for b in REQUIRED if b not in bones]
@@ -298,6 +321,8 @@ def retarget(motion: Mapping, rig: Mapping, mapping: Mapping[str, str | None] | 
         # the turn acts on the posed source only: the rest alignment (and with it the twist) stays
         Y = face_camera(motion, rot, trans, M, ix)
         pts, wq = pts @ Y.T, quat_mul(np.broadcast_to(matrix_to_quat(Y), wq.shape), wq)
+    if ref_wq is not None:  # joint rotations relative to the reference frame, not to the zero rotation
+        wq = quat_mul(wq, quat_conj(np.broadcast_to(ref_wq, wq.shape)))
     D, dirs = _bone_rotations(pts, wq, rest_pts, unit(t0 - h0), heads_j, [ends.get(b, -1) for b in bones], bparents)
 
     tlen = {b: float(np.linalg.norm(t0[i] - h0[i])) for i, b in enumerate(bones)}

@@ -210,10 +210,20 @@ def rig(ctx: TaskContext, params: RigParams, prepared: Path, mesh: Path) -> None
     verts, faces, colors = read_ply(Path(mesh) / "mesh.ply", "mesh/mesh.ply")
     rgb, mask = read_prepared(prepared)
     side = rgb.shape[0]
-    joints = joints_array(read_joints(Path(prepared) / "joints.json", (side, side), "prepared/joints.json"))
     zf, zb = depth_maps(verts, faces, side)
-    j3 = dict(zip(JOINT_NAMES, lift_joints(joints, zf, zb)))
-    bones = bone_layout(j3, np.isfinite(zf), zf, params)
+    doc_j = json.loads((Path(prepared) / "joints.json").read_text(encoding="utf-8"))
+    tree = None
+    if doc_j.get("tree"):  # any other joint tree: one bone per drawn joint (tasks.motion.tree_rig)
+        from tasks.common.joint_tree import tree_array, tree_from_doc
+        from tasks.motion.tree_rig import tree_layout
+
+        tree = tree_from_doc(doc_j, (side, side), "prepared/joints.json")
+        j3 = dict(zip(tree.names, lift_joints(tree_array(tree), zf, zb)))
+        bones = tree_layout(tree.names, tree.parents, j3, np.isfinite(zf))
+    else:
+        joints = joints_array(read_joints(Path(prepared) / "joints.json", (side, side), "prepared/joints.json"))
+        j3 = dict(zip(JOINT_NAMES, lift_joints(joints, zf, zb)))
+        bones = bone_layout(j3, np.isfinite(zf), zf, params)
     print(f"rig: {len(bones)} bones, {len(verts)} vertices", flush=True)
     bpy_scene.reset()
     mesh_ob = bpy_scene.add_mesh("character", verts, faces, {"color": colors / 255.0}, "color")
@@ -224,6 +234,8 @@ def rig(ctx: TaskContext, params: RigParams, prepared: Path, mesh: Path) -> None
     bpy_scene.export(ctx.out / "rig.fbx", "fbx", animated=False)
     write_npz(ctx.out / "weights.npz", index=idx, weight=wt)
     doc = {"format": RIG_FORMAT, "side": side, "bones": bones, "weights": used, "unweighted_by_bone_heat": missed}
+    if tree is not None:
+        doc["tree"] = True
     (ctx.out / "rig.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
     write_png(ctx.out / "rig.png", weight_preview(verts, faces, side, bones, idx, wt))
 

@@ -5,7 +5,10 @@ What to pass: `draw_contour_strokes(albedo, silhouette, edges, rng)` takes the c
 (silhouette.png) and the contour centre lines E (edges.png). It colours the albedo onto a fresh
 random paper itself (crayon or marker fill), draws the strokes over it, then scans/photographs the
 sheet. clean.png is that same sheet without the strokes. Stroke footprint = the label M_c; the
-mask M = silhouette ∪ footprint. Interior texture lines in the albedo are never labelled.
+mask M = silhouette ∪ footprint. Interior texture lines in the albedo are never labelled, nor is
+the optional `pen` linework (tasks.synth.pen_lines: faces, seams, belts...), which is stroked with
+the contour's own pen in the same pass; a footprint pixel is contour when its nearest centre line
+(after the wobble) is a contour line.
 """
 
 from __future__ import annotations
@@ -208,8 +211,10 @@ class Sheet:
 
 
 def stroke_sheet(albedo: np.ndarray, silhouette: np.ndarray, edges: np.ndarray, rng: np.random.Generator,
-                 style: Style | None = None) -> Sheet:
-    """Colour (H, W, 3) uint8 `albedo` onto paper and stroke the (H, W) bool centre lines `edges`."""
+                 style: Style | None = None, pen: np.ndarray | None = None) -> Sheet:
+    """Colour (H, W, 3) uint8 `albedo` onto paper and stroke the (H, W) bool centre lines `edges`, and
+    the interior linework `pen` (not labelled) with the same pen. Without `pen` (or an empty one) the
+    random draws, hence the sheet, are exactly those of the contour alone."""
     import cv2
     import numpy as np
 
@@ -220,7 +225,8 @@ def stroke_sheet(albedo: np.ndarray, silhouette: np.ndarray, edges: np.ndarray, 
     if not edges.any():
         d_img, c_img = _scan(cv2, np, rng, style, [clean, clean])
         return Sheet(d_img, c_img, silhouette.copy(), np.zeros_like(silhouette))
-    dist, lab = cv2.distanceTransformWithLabels((~edges).astype(np.uint8), cv2.DIST_L2, 5,
+    lines = edges if pen is None or not pen.any() else edges | pen
+    dist, lab = cv2.distanceTransformWithLabels((~lines).astype(np.uint8), cv2.DIST_L2, 5,
                                                 labelType=cv2.DIST_LABEL_PIXEL)
     # Wobble: sample the distance field at displaced positions, which moves the drawn line smoothly.
     gx, gy = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))
@@ -242,21 +248,23 @@ def stroke_sheet(albedo: np.ndarray, silhouette: np.ndarray, edges: np.ndarray, 
         op = op * np.clip(1.0 - (0.55 if style.medium == "pencil" else 0.4) * grain ** 2, 0, 1)
     alpha = (shape_a * op)[:, :, None]
     col = np.broadcast_to(np.array(style.color, np.float32), (h, w, 3))
+    src = np.flatnonzero(lines)  # label l of distanceTransformWithLabels = the l-th line pixel in raster order
+    near = src[np.clip(cv2.remap(lab.astype(np.float32), mx, my, cv2.INTER_NEAREST).astype(np.int64) - 1, 0,
+                       len(src) - 1)]
     if style.own_color:
         # A darker shade of the part each stroke outlines (the colour at its nearest centre-line pixel).
-        src = np.flatnonzero(edges)
-        near = src[np.clip(cv2.remap(lab.astype(np.float32), mx, my, cv2.INTER_NEAREST).astype(np.int64) - 1, 0,
-                           len(src) - 1)]
         part_col = albedo.reshape(-1, 3)[near].astype(np.float32)
         col = np.where(part_col.max(-1, keepdims=True) > 235, col, part_col * 0.45)
     drawn = clean * (1.0 - alpha * (1.0 - col / 255.0))
     d_img, c_img = _scan(cv2, np, rng, style, [drawn, clean])
-    return Sheet(d_img, c_img, silhouette | foot, foot)
+    contour = foot if lines is edges else foot & edges.reshape(-1)[near].reshape(h, w)
+    return Sheet(d_img, c_img, silhouette | foot, contour)
 
 
-def draw_contour_strokes(albedo: np.ndarray, silhouette: np.ndarray, edges: np.ndarray, rng: np.random.Generator
-                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def draw_contour_strokes(albedo: np.ndarray, silhouette: np.ndarray, edges: np.ndarray, rng: np.random.Generator,
+                         pen: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Draw a fresh random style: (H, W, 3) albedo on white + (H, W) silhouette + (H, W) centre lines E
-    -> (H, W, 3) uint8 drawing, (H, W) bool mask M, (H, W) bool contour label M_c."""
-    s = stroke_sheet(albedo, silhouette, edges, rng)
+    (+ optional (H, W) interior pen lines, unlabelled) -> (H, W, 3) uint8 drawing, (H, W) bool mask M,
+    (H, W) bool contour label M_c."""
+    s = stroke_sheet(albedo, silhouette, edges, rng, pen=pen)
     return s.drawing, s.mask, s.contour

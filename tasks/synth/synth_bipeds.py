@@ -14,6 +14,9 @@ contour centre lines are stroked on paper (tasks.synth.contour_strokes). Per see
                   to re-stroke the character on a fresh paper
   silhouette.png  0/255: the character alone;  edges.png  0/255: contour centre lines E (1 px)
   interior.png    0/255: interior texture lines (mouths, doodles): texture, never contour
+  pen.png         0/255: centre lines of interior linework drawn with the contour's own pen (faces,
+                  seams, belts, buttons, hems: tasks.synth.pen_lines), stroked but never labelled;
+                  pass it as draw_contour_strokes(..., pen=pen.png > 0) when re-stroking
   depth.npy       float32 (H, W): 1 - z in the front frame (image sides), +inf off the character
   normal.png      RGB (n + 1) / 2 · 255 in the front frame, black off;  parts.png  part ids, 0 = none
   meta.json       seed, sampled spec, stroke style, joints (2D pixels + 3D front frame), windows
@@ -53,6 +56,8 @@ class SynthBipedsParams(Params):
     margin: float = Field(
         0.05, ge=0.0, le=0.5, description="padding around the character's box, fraction of its longer side"
     )
+    pen: float = Field(0.85, ge=0.0, le=1.0, description="chance that a character gets interior linework drawn "
+                       "with the outline's pen (faces, seams, belts...; 0 = the data before issue 12), fraction")
 
 
 def _rng(seed: int, *key: int) -> np.random.Generator:
@@ -73,15 +78,24 @@ def _r(x: Any, nd: int = 6) -> Any:
     return x
 
 
-def draw_view(spec: dict, pose: str, azimuth: float, resolution: int, margin: float, style, rng):
-    """Render one view and stroke it; returns (View, (H, W) edges, Sheet)."""
+def draw_view(spec: dict, pose: str, azimuth: float, resolution: int, margin: float, style, rng,
+              pen_rng=None, pen: float = 0.0):
+    """Render one view and stroke it (with interior pen linework drawn from `pen_rng` with chance
+    `pen`); returns (View, (H, W) edges, Sheet, (H, W) pen centre lines)."""
+    import numpy as np
+
     from tasks.synth.biped_model import primitives
     from tasks.synth.contour_strokes import contour_lines, stroke_sheet
+    from tasks.synth.pen_lines import pen_lines
     from tasks.synth.sdf_render import render
 
-    view = render(primitives(spec, pose, azimuth), resolution, margin)
+    prims = primitives(spec, pose, azimuth)
+    view = render(prims, resolution, margin)
     edges = contour_lines(view.depth, view.normal, view.part, view.silhouette)
-    return view, edges, stroke_sheet(view.albedo, view.silhouette, edges, rng, style)
+    lines = np.zeros_like(edges)
+    if pen > 0 and pen_rng is not None:
+        lines = pen_lines(view.part, {int(q.part): q.name for q in prims}, view.silhouette, pen_rng, pen) & ~edges
+    return view, edges, stroke_sheet(view.albedo, view.silhouette, edges, rng, style, pen=lines), lines
 
 
 def _joints(spec: dict, pose: str, fit, resolution: int) -> dict[str, Any]:
@@ -111,7 +125,9 @@ def synth_one(out: Path, seed: int, p: SynthBipedsParams) -> None:
     R = p.resolution
     spec = sample_character(seed)
     style = sample_style(_rng(seed, 1), R)
-    view, edges, sheet = draw_view(spec, "front", 0.0, R, p.margin, style, _rng(seed, 2))
+    view, edges, sheet, pen = draw_view(spec, "front", 0.0, R, p.margin, style, _rng(seed, 2), _rng(seed, 4), p.pen)
+    if p.pen > 0:
+        write_png(out / "pen.png", pen)
     for name, img in (("drawing", sheet.drawing), ("mask", sheet.mask), ("contour", sheet.contour),
                       ("clean", sheet.clean), ("albedo", view.albedo), ("silhouette", view.silhouette),
                       ("edges", edges), ("interior", view.interior), ("parts", view.part)):
@@ -127,13 +143,14 @@ def synth_one(out: Path, seed: int, p: SynthBipedsParams) -> None:
         "parts": {str(q.part): q.name for q in prims},
         "frame": "x right, y up, z towards the camera; origin image centre; unit = image side (resolution px); "
                  "pixel col = (x + 0.5) * R - 0.5, row = (0.5 - y) * R - 0.5; depth.npy = 1 - z",
-        "restroke": "contour_strokes.draw_contour_strokes(albedo.png, silhouette.png > 0, edges.png > 0, rng)",
+        "restroke": "contour_strokes.draw_contour_strokes(albedo.png, silhouette.png > 0, edges.png > 0, rng"
+                    + (", pen=pen.png > 0)" if p.pen > 0 else ")"),
         "contour_fraction_of_mask": round(float(sheet.contour.sum() / max(sheet.mask.sum(), 1)), 6),
     }
     if p.views:
         meta["views"] = {}
         for i, (name, pose, az) in enumerate(VIEWS):
-            v, e, s = draw_view(spec, pose, az, R, p.margin, style, _rng(seed, 3, i))
+            v, e, s, _ = draw_view(spec, pose, az, R, p.margin, style, _rng(seed, 3, i))
             d = out / "views" / name
             d.mkdir(parents=True, exist_ok=True)
             for fn, img in (("drawing", s.drawing), ("mask", s.mask), ("contour", s.contour), ("albedo", v.albedo),

@@ -13,7 +13,7 @@ from conftest import EXAMPLES, spinup, statuses
 
 FIGURES = {"fig_teaser": "teaser", "fig_line_kinds": "line_kinds", "fig_contour_removal": "contour_removal",
            "fig_mesh_stages": "mesh_stages", "fig_geometry_ablation": "ab2_cut_thin",
-           "fig_contour_ablation": "ab1_contour_removal"}
+           "fig_contour_ablation": "ab1_contour_removal", "fig_failure": "failure_edge_threshold"}
 JOB = '''workflow = "workflows.paper"
 preset = "tiny"
 [options]
@@ -74,7 +74,8 @@ def test_a_second_make_runs_nothing_and_a_style_change_redraws_only_stylised_fig
     spinup("make", "job.toml", "paper", "--report", "r3.json", cwd=built)
     ran = {t for (t, _), s in statuses(built / "r3.json").items() if s == "ran"}
     figures_ran = ran & set(FIGURES)
-    assert "stylize" in ran and "fig_teaser" in figures_ran and figures_ran <= {"fig_teaser", "fig_contour_ablation"}
+    assert "stylize" in ran and "fig_teaser" in figures_ran
+    assert figures_ran <= {"fig_teaser", "fig_contour_ablation", "fig_failure"}
     assert not ran & {"fig_line_kinds", "fig_contour_removal", "fig_mesh_stages", "fig_geometry_ablation",
                       "train_texture", "train_outline", "render"}
     doc = json.loads((built / "r3.json").read_text())

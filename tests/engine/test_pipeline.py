@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import EXAMPLES, spinup, statuses, tiny_job
+from conftest import EXAMPLES, assert_consistent, spinup, statuses, tiny_job
 from tasks.common.frames import read_frame
 from tasks.common.raster import read_prepared, read_rgba
 
@@ -27,12 +27,14 @@ MOTION_TASKS = {"read_motion", "retarget", "render", "stylize", "encode"}
 
 @pytest.fixture(scope="module")
 def job(tmp_path_factory) -> Path:
-    return tiny_job(tmp_path_factory.mktemp("pipe"))
+    """The tiny job, built once into a fresh store (its report: first.json); each test leaves it as it found it."""
+    root = tiny_job(tmp_path_factory.mktemp("pipe"))
+    spinup("make", "job.toml", "-j", "2", "--report", "first.json", cwd=root)
+    return root
 
 
 def test_tiny_pipeline_builds_then_caches(job: Path):
-    spinup("make", "job.toml", "-j", "2", "--report", "r1.json", cwd=job)
-    st = statuses(job / "r1.json")
+    st = statuses(job / "first.json")
     assert {t for t, _ in st} == CHAR_TASKS | MOTION_TASKS and set(st.values()) == {"ran"}
     spinup("export", "job.toml", "out", cwd=job)
     out = job / "out" / "char1"
@@ -42,8 +44,11 @@ def test_tiny_pipeline_builds_then_caches(job: Path):
     doc = json.loads((out / "prepare" / "joints.json").read_text())
     assert doc["size"] == [128, 128] and doc["estimated"] is False
     assert json.loads((out / "keyframe" / "keyframe.json").read_text())["mask_iou"] >= 0.98
+    import numpy as np
+
     score = json.loads((out / "m" / "retarget" / "consistency.json").read_text())
-    assert score["table"] == "fair" and score["overall"]["mean"] <= 3.0
+    assert score["table"] == "fair"
+    assert_consistent(score, len(np.load(out / "m" / "retarget" / "animation.npz")["times"]))
     frames = json.loads((out / "m" / "front" / "render" / "frames.json").read_text())
     assert frames["count"] == 6 and frames["size"] == 160  # the canvas leaves a margin for raised arms
     assert (out / "m" / "front" / "render" / "preview.gif").stat().st_size > 0
@@ -63,7 +68,10 @@ def test_tiny_pipeline_builds_then_caches(job: Path):
 def test_changing_only_the_motion_keeps_every_character_task(job: Path):
     spinup("make", "job.toml", cwd=job)
     shutil.copy(EXAMPLES / "motions" / "wave_hello.bvh", job / "motion.bvh")
-    spinup("make", "job.toml", "--report", "r3.json", cwd=job)
+    try:
+        spinup("make", "job.toml", "--report", "r3.json", cwd=job)
+    finally:
+        shutil.copy(EXAMPLES / "motions" / "dab.bvh", job / "motion.bvh")  # the job as the fixture made it
     st = statuses(job / "r3.json")
     assert {k for k, v in st.items() if v == "ran"} == {
         ("read_motion", "motions/m"), ("retarget", "char1/m"), ("render", "char1/m/front"),

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import EXAMPLES, ROOT, spinup
+from conftest import EXAMPLES, ROOT, assert_consistent, spinup
 
 
 @pytest.fixture(scope="module")
@@ -53,20 +53,30 @@ def test_skin_weights_cover_every_vertex_with_at_most_four_influences(built: Pat
 
 @pytest.mark.parametrize("fmt", ["glb", "fbx"])
 def test_rest_rig_reimports_with_the_same_bones_and_weights(built: Path, fmt: str):
+    from scipy.spatial import cKDTree
+
+    from tasks.common.mesh_io import read_ply
+
     got = blender(
-        "import json, numpy as np; from pathlib import Path; from tasks.blender.bpy_scene import import_rig\n"
+        "import json, bpy; from pathlib import Path; from tasks.blender.bpy_scene import import_rig\n"
         f"d = import_rig(Path({str(built / 'rig' / ('rig.' + fmt))!r}))\n"
-        "print(json.dumps({'bones': d['bones'], 'w': d['weights'].tolist()}))")
+        "ob = next(o for o in bpy.context.scene.objects if o.type == 'MESH' and len(o.vertex_groups))\n"
+        "co = [list(ob.matrix_world @ v.co) for v in ob.data.vertices]\n"
+        "print(json.dumps({'bones': d['bones'], 'w': d['weights'].tolist(), 'co': co}))")
     doc = json.loads((built / "rig" / "rig.json").read_text())
     names = [b["name"] for b in doc["bones"]]
     assert got["bones"] == names
     z = np.load(built / "rig" / "weights.npz")
     dense = np.zeros((len(z["index"]), len(names)))
     np.put_along_axis(dense, z["index"], z["weight"], 1)
-    back = np.asarray(got["w"])
-    assert back.shape == dense.shape
-    # vertex order can change on import: compare the sorted weight profile per bone
-    assert np.allclose(np.sort(back, 0), np.sort(dense, 0), atol=2e-3)
+    verts = read_ply(built / "colorize" / "mesh.ply")[0]  # the mesh rig skinned, in weights.npz's vertex order
+    back, co = np.asarray(got["w"]), np.asarray(got["co"])
+    assert back.shape == dense.shape and co.shape == verts.shape
+    # the importer may reorder vertices: match each one to the skinned mesh by world position, one to one
+    dist, src = cKDTree(verts).query(co)
+    assert dist.max() < 1e-2 and len(np.unique(src)) == len(src), (dist.max(), len(np.unique(src)))
+    err = np.abs(back - dense[src]).max(1)  # per vertex, every bone
+    assert err.max() < 2e-3, (int(err.argmax()), err.max(), int((err >= 2e-3).sum()))
 
 
 @pytest.mark.parametrize("fmt", ["glb", "fbx"])
@@ -83,7 +93,7 @@ def test_animated_export_carries_the_clip(built: Path, fmt: str):
 def test_blender_evaluated_pose_matches_the_source_directions(built: Path):
     score = json.loads((built / "jj" / "retarget" / "consistency.json").read_text())
     assert score["table"] == "cmu_animated_drawings"
-    assert score["overall"]["mean"] <= 3.0 and all(g["mean"] <= 3.0 for g in score["groups"].values())
+    assert_consistent(score, len(np.load(built / "jj" / "retarget" / "animation.npz")["times"]))
 
 
 def test_keyframe_is_pixel_aligned_with_the_drawing(built: Path):

@@ -57,7 +57,8 @@ class Row:
     code_changed: bool = False
     node: str | None = None  # the judged stage's node id
     check_node: str | None = None
-    artifact: str | None = None
+    artifact: str | None = None  # the stage's outputs, exported for a failing check
+    check_artifact: str | None = None  # the check's own outputs
 
     @property
     def failed(self) -> bool:
@@ -136,7 +137,8 @@ def build(job: Path, store_root: Path, jobs: int = 2, params: dict | None = None
     if overrides:
         loaded = runs.load(job, targets, **overrides)
     store = Store(store_root)
-    console = Console(stream=open(os.devnull, "w") if quiet else sys.stdout, quiet_cached=True)
+    stream = open(os.devnull, "w") if quiet else sys.stdout
+    console = Console(stream=stream, quiet_cached=True)
     executor = LocalExecutor(jobs)
     t0 = time.perf_counter()
     try:
@@ -144,6 +146,8 @@ def build(job: Path, store_root: Path, jobs: int = 2, params: dict | None = None
     finally:
         console.close()
         executor.close()
+        if quiet:
+            stream.close()
     return loaded, done, store, time.perf_counter() - t0
 
 
@@ -246,8 +250,9 @@ def failure_line(r: Row) -> str:
     if r.verdict == "missing":
         return (f"REGRESSION {r.stage} {r.target} {r.metric}: {_fmt(r.old)} -> not produced "
                 f"(its task failed or the check is gone); look at {r.artifact or 'the failed task log'}")
+    also = f" (the check's output: {r.check_artifact})" if r.check_artifact else ""
     return (f"REGRESSION {r.stage} {r.target} {r.metric}: {_fmt(r.old)} -> {_fmt(r.new)} ({how}, tolerance "
-            f"{r.tolerance:g}); look at {r.artifact}")
+            f"{r.tolerance:g}); look at {r.artifact}{also}")
 
 
 def _atomic_write(path: Path, text: str) -> None:
@@ -272,7 +277,7 @@ def run(job: Path = JOB, store_root: Path | None = None, baseline_path: Path = B
         if r.failed and r.node:
             r.artifact = _export(store, done, r.node, artifacts)
             if r.check_node and r.check_node != r.node and r.check_node in done:
-                r.artifact += f" (the check's output: {_export(store, done, r.check_node, artifacts)})"
+                r.check_artifact = _export(store, done, r.check_node, artifacts)
     old_d = baseline.get("digests", {})
     changes = [(nid, old_d.get(nid), d) for nid, d in digests.items() if old_d and old_d.get(nid) != d]
     statuses = {nid: o.status for nid, o in done.items()}

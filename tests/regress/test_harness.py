@@ -80,6 +80,8 @@ def test_a_worse_value_fails_naming_stage_character_metric_and_artifact(fx: Fixt
     assert line.startswith("REGRESSION rx_stage a score: 1 -> 0.5 (higher is better, tolerance 0.1)")
     art = Path(bad[0].artifact)
     assert art == fx.root / "out" / "artifacts" / "a" / "rx_stage" and (art / "out.json").is_file()
+    assert (Path(bad[0].check_artifact) / "metrics.json").is_file()
+    assert line.endswith(f"look at {art} (the check's output: {bad[0].check_artifact})")
     assert "REGRESSION rx_stage a score" in harness.summary(res)
 
 

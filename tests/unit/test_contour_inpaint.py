@@ -89,9 +89,12 @@ def test_chain_outputs(chain: dict[str, Path]) -> None:
     before, after = read("prepared", "drawing.png"), read("inpainted", "inpainted.png")
     assert after.shape == (512, 512, 3)
     assert (after[~mask] == before[~mask]).all()  # outside the mask nothing changes
-    # char2 is pencil on white paper: the outline pixels come out much lighter.
-    ring = (mc > 0) & mask
+    # char2 is pencil on white paper: the inpainted outline pixels come out much lighter; its stick
+    # arms and legs (the stroke is the part) keep their ink unchanged.
+    ring = (mc > 0) & mask & (m_in > 0)
     assert after[ring].mean() > before[ring].mean() + 40
+    stick = (mc > 0) & mask & (m_in == 0)
+    assert stick.sum() > 1000 and (after[stick] == before[stick]).all()
 
 
 def test_contour_of_other_size_is_refused(chain: dict[str, Path], tmp_path: Path) -> None:

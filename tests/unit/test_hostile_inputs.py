@@ -1,8 +1,10 @@
-"""Hostile and huge inputs (issue 13): each is a one-line InputError, in bounded time and memory."""
+"""Hostile and huge inputs (issue 13): each is a one-line InputError, refused before the costly work.
+
+How long a refusal takes is a benchmark, not a test assertion: `make bench` (tests/bench/timing.py).
+"""
 
 from __future__ import annotations
 
-import time
 import zipfile
 from pathlib import Path
 
@@ -14,15 +16,23 @@ from spinup.errors import InputError
 
 
 def test_a_small_png_of_30k_by_30k_pixels_is_refused_from_its_header(tmp_path: Path, monkeypatch):
+    import cv2
+
     from tasks.common.raster import read_rgba
 
     p = tmp_path / "bomb.png"
     p.write_bytes(png_bytes(30000, 30000))
     assert p.stat().st_size < 1 << 20
-    t0 = time.perf_counter()
-    with pytest.raises(InputError, match=r"30000x30000 pixels .* over the limit of 40\.0 MP.*SPINUP_MAX_PIXELS") as e:
-        read_rgba(p, "characters[0].drawing")
-    assert time.perf_counter() - t0 < 5.0 and "\n" not in str(e.value)
+
+    def never(*a, **k):
+        raise AssertionError("the 30k x 30k PNG reached the decoder")
+
+    with monkeypatch.context() as m:  # refused from the header: nothing is decoded
+        for name in ("imdecode", "imread"):
+            m.setattr(cv2, name, never)
+        with pytest.raises(InputError, match=r"30000x30000 pixels .* over the limit of 40\.0 MP.*SPINUP_MAX_PIXELS") as e:
+            read_rgba(p, "characters[0].drawing")
+    assert "\n" not in str(e.value)
     monkeypatch.setenv("SPINUP_MAX_PIXELS", "100")  # configurable
     small = tmp_path / "small.png"
     small.write_bytes(png_bytes(20, 20, 8))
@@ -67,11 +77,11 @@ def test_a_deeply_nested_bvh_is_an_input_error_not_a_recursion_error():
 def test_a_bvh_of_millions_of_frames_is_refused_before_its_rows_are_read(tmp_path: Path):
     from tasks.motion.bvh import parse_bvh
 
-    text = HEAD + "}\nMOTION\nFrames: 3000000\nFrame Time: 0.01\n" + "0 0 0\n" * 3_000_000  # 18 MB
-    t0 = time.perf_counter()
+    # 3 million rows of 2 values for 3 channels (12 MB): a parser that read or checked the rows first would
+    # refuse "frame 0 has 2 values"; refused on the frame count, the rows were never looked at
+    text = HEAD + "}\nMOTION\nFrames: 3000000\nFrame Time: 0.01\n" + "0 0\n" * 3_000_000
     with pytest.raises(InputError, match="over the limit of 500000 frames.*SPINUP_MAX_BVH_FRAMES"):
         parse_bvh(text)
-    assert time.perf_counter() - t0 < 10.0
 
 
 def test_a_bvh_over_the_byte_limit_is_refused_unread(monkeypatch):

@@ -11,6 +11,8 @@ from tasks.evaluation.style_scores import flicker
 from tasks.common.scores import masked_scores
 from workflows.presets import PRESETS
 
+pytestmark = pytest.mark.usefixtures("catalog")  # get_task by name: register the catalog here
+
 
 @pytest.mark.parametrize("preset", sorted(PRESETS))
 def test_every_preset_validates(preset):

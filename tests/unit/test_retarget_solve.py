@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
@@ -289,6 +288,9 @@ BUNDLED = {"dab": ("fair", FAIR_SEGMENTS, [[1, 0, 0], [0, 0, 1], [0, -1, 0]]),
            "zombie": ("fair", FAIR_SEGMENTS, [[1, 0, 0], [0, 0, 1], [0, -1, 0]]),
            "jumping_jacks": ("cmu_animated_drawings", CMU_SEGMENTS, np.eye(3))}
 GROUP = {"Shoulder": "arms", "Arm": "arms", "Hand": "arms", "Leg": "legs", "Foot": "legs", "Spine": "spine", "Neck": "spine"}
+# docs/rig-retarget-render.md: the independent check gives <= 2e-6 degrees on every bundled motion (the float64
+# arccos floor; any real error is orders above it). Every bone on every frame is held to 5x that, not only the mean.
+WORST_DEG = 1e-5
 
 
 def independent_consistency(bvh, r, segments, M) -> dict:
@@ -310,19 +312,18 @@ def test_bundled_motions_map_fully_and_retarget_consistently():
     for stem, (table, segments, M) in BUNDLED.items():
         bvh = parse_bvh((MOTIONS / f"{stem}.bvh").read_bytes())
         motion = motion_arrays(bvh, 0, bvh.num_frames)
-        t = time.perf_counter()
         r = retarget(motion, rig, fps=1.0 / bvh.frame_time, facing="rest")  # native rate: frame k = source k
-        elapsed = time.perf_counter() - t
         assert r.table == table and r.mapped[1:].all() and len(r.mapping) == 22, stem
         faced = retarget(motion, rig, fps=1.0 / bvh.frame_time)  # default: face the camera at the start
         left = faced.heads[0, ORDER.index("LeftUpLeg")] - faced.heads[0, ORDER.index("RightUpLeg")]
         assert np.degrees(np.arctan2(abs(left[2]), left[0])) < 25, stem
-        assert len(r.times) == bvh.num_frames and elapsed < 1.0, (stem, elapsed)
+        assert len(r.times) == bvh.num_frames and r.consistency["frames"] == bvh.num_frames, stem  # speed: make bench
         assert np.allclose(r.axes, M)
         c = r.consistency
-        assert c["overall"]["mean"] <= 3.0 and all(g["mean"] <= 3.0 for g in c["groups"].values()), (stem, c)
+        assert c["overall"]["mean"] <= 3.0 and all(g["mean"] <= 3.0 for g in c["groups"].values()), (stem, c)  # goal
+        assert c["overall"]["max"] <= WORST_DEG and all(b["max"] <= WORST_DEG for b in c["bones"].values()), (stem, c)
         ind = independent_consistency(bvh, r, segments, M)
-        assert all(mean <= 3.0 for mean, _ in ind.values()), (stem, ind)
+        assert all(mean <= 3.0 and worst <= WORST_DEG for mean, worst in ind.values()), (stem, ind)
         report[stem] = ind
         assert lowest_foot(r).min() >= 56.0 - 1e-9 and 0.5 < r.scale / 7.5 < 1.5 or stem == "jumping_jacks"
     print(report)

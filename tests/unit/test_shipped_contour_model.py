@@ -10,8 +10,9 @@ from spinup.errors import JobError
 from spinup.task import TaskContext
 from workflows.drawing_spinup import SHIPPED_WEIGHTS
 
-# Measured 2026-12-14 on seeds 100000-100005 (never used in training): FFC 0.932, baseline 0.768.
-MEASURED_F1 = {"ffc": 0.932, "baseline": 0.768}
+# Measured 2026-12-15 on seeds 100000-100005 (never used in training; synth_bipeds defaults, i.e. with
+# interior pen linework, issue 12): FFC 0.929 (the issue-11 weights scored 0.889), baseline 0.758.
+MEASURED_F1 = {"ffc": 0.929, "baseline": 0.758}
 TOLERANCE = 0.02
 
 
@@ -40,7 +41,7 @@ def test_shipped_model_keeps_its_f1(heldout: Path):
 def test_missing_weights_named_in_job_error(tmp_path: Path):
     from spinup import runs
 
-    (tmp_path / "d.png").write_bytes(b"x")
+    (tmp_path / "d.png").write_bytes(b"\x89PNG\r\n\x1a\n")  # the PNG magic load_job sniffs
     (tmp_path / "job.toml").write_text('[[characters]]\nname = "c"\ndrawing = "d.png"\n'
                                        '[options]\ncontour_weights = "nope.pt"\n')
     with pytest.raises(JobError, match="options.contour_weights.*nope.pt"):

@@ -106,9 +106,74 @@ def test_ric_low_rank_matches_grid_sample():
     low.weight.data.copy_(exact.weight.data)
     with torch.no_grad():
         a, b = exact(x), low(x)
-    assert (a - b).abs().max() < 1e-4 * a.abs().max()
-    # a tap at angle 0 right of the centre equals a plain conv's east tap: RIC ≈ conv there
-    assert a.shape == (1, 3, 24, 24)
+    assert a.shape == (1, 3, 24, 24) and (a - b).abs().max() < 1e-4 * a.abs().max()
+
+
+def ric_tap_positions(rank: int, n: int) -> torch.Tensor:
+    """(9 slots, 2, n, n): where each 3×3 kernel slot of a RIC conv samples, (x, y) in pixels, read through the layer.
+
+    The input is the two pixel-coordinate ramps x and y, which bilinear sampling reproduces exactly, and output
+    channel 2·s + c weighs only slot s (row-major) of ramp c: the output is then the tap's own position."""
+    ric = ric_conv(2, 18, rank=rank)
+    w = torch.zeros(18, 2, 3, 3)
+    for s in range(9):
+        for c in range(2):
+            w[2 * s + c, c, s // 3, s % 3] = 1.0
+    ric.weight.data.copy_(w)
+    yy, xx = torch.meshgrid(torch.arange(n, dtype=torch.float32), torch.arange(n, dtype=torch.float32), indexing="ij")
+    with torch.no_grad():
+        return ric(torch.stack([xx, yy])[None])[0].view(9, 2, n, n)
+
+
+@pytest.mark.parametrize("rank", [0, 15])
+def test_ric_outer_taps_lie_on_the_unit_circle_at_the_polar_angle_plus_k_quarter_turns(rank):
+    # Mo et al.'s definition: slot s of the 3×3 kernel, at rest angle φ_s = atan2(row - 1, col - 1) (y down:
+    # 0 = east, π/4 = south-east, ...), samples p + (cos(θ + φ_s), sin(θ + φ_s)), θ the polar angle of p about
+    # the map centre.
+    n = 21
+    taps = ric_tap_positions(rank, n).double()
+    yy, xx = torch.meshgrid(torch.arange(n, dtype=torch.float64), torch.arange(n, dtype=torch.float64), indexing="ij")
+    theta = torch.atan2(yy - (n - 1) / 2, xx - (n - 1) / 2)
+    inner = (slice(1, n - 1), slice(1, n - 1))  # taps of the outermost ring reach past the map: border clamping
+    for s in range(9):
+        r, c = divmod(s, 3)
+        dx, dy = taps[s, 0] - xx, taps[s, 1] - yy
+        if s == 4:
+            assert dx[inner].abs().max() < 1e-4 and dy[inner].abs().max() < 1e-4  # the centre tap stays put
+            continue
+        phi = np.arctan2(r - 1, c - 1)
+        assert (torch.hypot(dx, dy)[inner] - 1).abs().max() < 1e-4, s  # radius 1, diagonals included (not √2)
+        assert (dx - torch.cos(theta + phi))[inner].abs().max() < 1e-4, s
+        assert (dy - torch.sin(theta + phi))[inner].abs().max() < 1e-4, s
+
+
+@pytest.mark.parametrize("rank", [0, 15])
+def test_ric_east_of_the_centre_is_a_plain_conv_and_the_kernel_turns_with_the_polar_angle(rank):
+    # On the ray east of the centre θ = 0: the axis taps land on the plain conv's neighbours, so a RIC conv whose
+    # diagonal slots are zero (they are interpolated at radius 1, not √2) is exactly a plain 3×3 conv there; on
+    # the rays south / west / north (θ = π/2, π, -π/2) it is the plain conv with the kernel turned by θ.
+    torch.manual_seed(2)
+    n, m = 25, 12  # odd: the centre is a pixel, and each ray is a row or column
+    x = torch.randn(1, 3, n, n)
+    w = torch.randn(4, 3, 3, 3)
+    w[..., [0, 0, 2, 2], [0, 2, 0, 2]] = 0
+    ric = ric_conv(3, 4, rank=rank)
+    ric.weight.data.copy_(w)
+    rays = {0: (m, slice(m + 1, n - 1)), 1: (slice(m + 1, n - 1), m), 2: (m, slice(1, m)), 3: (slice(1, m), m)}
+    with torch.no_grad():
+        y = ric(x)
+        for quarter, (rows, cols) in rays.items():
+            turned = torch.zeros_like(w)
+            for r in range(3):
+                for c in range(3):
+                    dx, dy = c - 1, r - 1
+                    for _ in range(quarter):  # a quarter turn, y down: east -> south -> west -> north
+                        dx, dy = -dy, dx
+                    turned[..., 1 + dy, 1 + dx] = w[..., r, c]
+            plain = torch.nn.functional.conv2d(x, turned, padding=1)
+            err = (y - plain)[..., rows, cols].abs().max()
+            assert err < 1e-5 * plain.abs().max(), (quarter, err)
+        assert (y - torch.nn.functional.conv2d(x, w, padding=1))[..., 1:m, m].abs().max() > 0.1  # north: not unturned
 
 
 @pytest.mark.parametrize("cfg", [TINY, {**TINY, "ric": "all"}, {**TINY, "ric": "inner", "residual": True},

@@ -19,7 +19,7 @@ from tasks.synth.sdf_render import render
 from tasks.synth.synth_bipeds import SynthBipedsParams, draw_view, synth_bipeds
 
 FILES = ("drawing.png", "mask.png", "contour.png", "clean.png", "albedo.png", "silhouette.png", "edges.png",
-         "interior.png", "depth.npy", "normal.png", "parts.png", "meta.json")
+         "interior.png", "pen.png", "depth.npy", "normal.png", "parts.png", "meta.json")
 
 
 def digests(d: Path) -> dict[str, str]:
@@ -35,7 +35,7 @@ def front(seed: int, res: int, spec: dict | None = None):
     """Render and stroke one character front-on the way the task does."""
     spec = spec or sample_character(seed)
     style = sample_style(np.random.default_rng([seed, 1]), res)
-    view, edges, sheet = draw_view(spec, "front", 0.0, res, 0.05, style, np.random.default_rng([seed, 2]))
+    view, edges, sheet, _ = draw_view(spec, "front", 0.0, res, 0.05, style, np.random.default_rng([seed, 2]))
     return view, edges, sheet, style
 
 

@@ -1,0 +1,143 @@
+height: 480
+skeleton:
+- loc:
+  - 200
+  - 300
+  name: root
+  parent: null
+- loc:
+  - 200
+  - 300
+  name: hip
+  parent: root
+- loc:
+  - 200
+  - 215
+  name: torso
+  parent: hip
+- loc:
+  - 200
+  - 130
+  name: neck
+  parent: torso
+- loc:
+  - 230
+  - 185
+  name: left_shoulder1
+  parent: torso
+- loc:
+  - 280
+  - 185
+  name: left_elbow1
+  parent: left_shoulder1
+- loc:
+  - 325
+  - 180
+  name: left_hand1
+  parent: left_elbow1
+- loc:
+  - 170
+  - 185
+  name: right_shoulder1
+  parent: torso
+- loc:
+  - 120
+  - 185
+  name: right_elbow1
+  parent: right_shoulder1
+- loc:
+  - 75
+  - 180
+  name: right_hand1
+  parent: right_elbow1
+- loc:
+  - 230
+  - 225
+  name: left_shoulder2
+  parent: torso
+- loc:
+  - 280
+  - 235
+  name: left_elbow2
+  parent: left_shoulder2
+- loc:
+  - 325
+  - 240
+  name: left_hand2
+  parent: left_elbow2
+- loc:
+  - 170
+  - 225
+  name: right_shoulder2
+  parent: torso
+- loc:
+  - 120
+  - 235
+  name: right_elbow2
+  parent: right_shoulder2
+- loc:
+  - 75
+  - 240
+  name: right_hand2
+  parent: right_elbow2
+- loc:
+  - 230
+  - 265
+  name: left_shoulder3
+  parent: torso
+- loc:
+  - 280
+  - 285
+  name: left_elbow3
+  parent: left_shoulder3
+- loc:
+  - 325
+  - 300
+  name: left_hand3
+  parent: left_elbow3
+- loc:
+  - 170
+  - 265
+  name: right_shoulder3
+  parent: torso
+- loc:
+  - 120
+  - 285
+  name: right_elbow3
+  parent: right_shoulder3
+- loc:
+  - 75
+  - 300
+  name: right_hand3
+  parent: right_elbow3
+- loc:
+  - 222
+  - 320
+  name: left_hip
+  parent: root
+- loc:
+  - 228
+  - 380
+  name: left_knee
+  parent: left_hip
+- loc:
+  - 230
+  - 440
+  name: left_foot
+  parent: left_knee
+- loc:
+  - 178
+  - 320
+  name: right_hip
+  parent: root
+- loc:
+  - 172
+  - 380
+  name: right_knee
+  parent: right_hip
+- loc:
+  - 170
+  - 440
+  name: right_foot
+  parent: right_knee
+width: 400

@@ -1,0 +1,98 @@
+height: 360
+skeleton:
+- loc:
+  - 300
+  - 190
+  name: root
+  parent: null
+- loc:
+  - 300
+  - 190
+  name: hip
+  parent: root
+- loc:
+  - 175
+  - 185
+  name: torso
+  parent: hip
+- loc:
+  - 95
+  - 150
+  name: neck
+  parent: torso
+- loc:
+  - 110
+  - 95
+  name: left_ear
+  parent: neck
+- loc:
+  - 80
+  - 98
+  name: right_ear
+  parent: neck
+- loc:
+  - 375
+  - 160
+  name: tail
+  parent: hip
+- loc:
+  - 185
+  - 225
+  name: left_hip_f
+  parent: torso
+- loc:
+  - 188
+  - 268
+  name: left_knee_f
+  parent: left_hip_f
+- loc:
+  - 190
+  - 305
+  name: left_foot_f
+  parent: left_knee_f
+- loc:
+  - 155
+  - 225
+  name: right_hip_f
+  parent: torso
+- loc:
+  - 152
+  - 268
+  name: right_knee_f
+  parent: right_hip_f
+- loc:
+  - 150
+  - 305
+  name: right_foot_f
+  parent: right_knee_f
+- loc:
+  - 335
+  - 225
+  name: left_hip_b
+  parent: hip
+- loc:
+  - 338
+  - 268
+  name: left_knee_b
+  parent: left_hip_b
+- loc:
+  - 340
+  - 305
+  name: left_foot_b
+  parent: left_knee_b
+- loc:
+  - 305
+  - 225
+  name: right_hip_b
+  parent: hip
+- loc:
+  - 302
+  - 268
+  name: right_knee_b
+  parent: right_hip_b
+- loc:
+  - 300
+  - 305
+  name: right_foot_b
+  parent: right_knee_b
+width: 480
