@@ -21,6 +21,7 @@
 
 from __future__ import annotations
 
+import functools
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -121,16 +122,22 @@ class Job(_Strict):
 def workflow_module(job: Job):  # -> module
     """Import the job's workflow and register its task catalog: a module with `build(job) -> Graph`,
     `TASKS` (task name -> defining module) and optionally `PRESETS` (preset -> task -> fields)."""
-    import importlib
-
-    module = importlib.import_module(job.workflow)
-    register_catalog(getattr(module, "TASKS", {}))
-    return module
+    return _workflow(job.workflow)[0]
 
 
 def presets(job: Job) -> dict[str, dict[str, dict[str, Any]]]:
     """Return the named parameter sets the job's workflow offers (at least "default")."""
-    return {"default": {}, **getattr(workflow_module(job), "PRESETS", {})}
+    return _workflow(job.workflow)[1]
+
+
+@functools.cache
+def _workflow(name: str) -> tuple[Any, dict[str, dict[str, dict[str, Any]]]]:
+    """Import workflow `name` and register its catalog once per process; return (module, presets)."""
+    import importlib
+
+    module = importlib.import_module(name)
+    register_catalog(getattr(module, "TASKS", {}))
+    return module, {"default": {}, **getattr(module, "PRESETS", {})}
 
 
 def _loc(loc: tuple[Any, ...]) -> str:

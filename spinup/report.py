@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import html
 import json
-import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -63,18 +62,10 @@ def _pick(entries: dict[str, Any]) -> tuple[list[str], list[str], int]:
     return shown, texts[:4], len(names) - len(shown) - len(texts[:4])
 
 
-def _copy(store, digest: str, dest: Path) -> None:
-    if ".." in dest.parts:
-        raise StoreError(f"refusing to write {dest}: an output path leaves the report folder")
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    tmp = dest.with_name(dest.name + ".part")
-    shutil.copyfile(store.objects.path(digest), tmp)
-    tmp.replace(dest)
-
-
 def collect(loaded, store, dest: Path) -> list[Row]:
     """Copy what the page shows under `dest/files/` and return one row per selected task."""
     from spinup.scheduler import Planner
+    from store.objects import write_inside
 
     if not store.exists():
         raise StoreError(f"no store at {store.root}; run spinup make first")
@@ -88,23 +79,18 @@ def collect(loaded, store, dest: Path) -> list[Row]:
             row.seconds, row.params = entry.get("seconds"), entry.get("params", {})
             entries = o.outputs["entries"]
             shown, texts, row.hidden = _pick(entries)
-            base = Path("files") / node.target / node.task
-            for rel in shown:
-                _copy(store, entries[rel]["digest"], dest / base / rel)
-                row.shown.append(("video" if rel.lower().endswith(VIDEOS) else "image", (base / rel).as_posix()))
+            base = f"files/{node.target}/{node.task}"
+            # the store's own writer: entries validated, atomic, never outside `dest` or through a symlink
+            store.objects.materialize({f"{base}/{rel}": entries[rel] for rel in shown}, dest, link=False)
+            row.shown += [("video" if rel.lower().endswith(VIDEOS) else "image", f"{base}/{rel}") for rel in shown]
             for rel in texts:
                 row.texts.append((rel, store.objects.read_bytes(entries[rel]["digest"]).decode("utf-8", "replace")))
             log = store.actions.log_path(o.key)
             if log.is_file():
-                _copy_plain(log, dest / "logs" / f"{o.key}.log")
                 row.log = f"logs/{o.key}.log"
+                write_inside(dest, row.log, log, link=False)
         rows.append(row)
     return rows
-
-
-def _copy_plain(src: Path, dest: Path) -> None:
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(src, dest)
 
 
 def _e(x: Any) -> str:

@@ -34,8 +34,6 @@ class Loaded:
 def load(job_path: Path | str, targets: list[str] = (), until: str | None = None,
          **overrides: Any) -> Loaded:
     """Parse the job (with top-level keys replaced by `overrides`), build its graph, select targets."""
-    import importlib
-
     from store.objects import canonical_json
 
     job = load_job(job_path)

@@ -149,17 +149,19 @@ def motion_chain(g: Graph, job: Job, c: CharacterNodes, ch: Character, m: Motion
     return out
 
 
+def motion_nodes(g: Graph, job: Job) -> dict[str, Node]:
+    """Add read_motion for every motion of the job; return {motion name: node}."""
+    return {m.name: g.add("read_motion", f"motions/{m.name}", job.params_for("read_motion", m.params),
+                          bvh=Source(m.bvh, f"motions[{i}].bvh")) for i, m in enumerate(job.motions)}
+
+
 def build(job: Job) -> Graph:
     """Return the job's task graph with its targets."""
     opts = job.options_as(Options)
     if not job.characters:
         raise JobError(f"{job.path}: key 'characters': none given; expected at least one [[characters]] table")
     g = Graph()
-    motions = {
-        m.name: g.add("read_motion", f"motions/{m.name}", job.params_for("read_motion", m.params),
-                      bvh=Source(m.bvh, f"motions[{i}].bvh"))
-        for i, m in enumerate(job.motions)
-    }
+    motions = motion_nodes(g, job)
     for i, ch in enumerate(job.characters):
         c = character_chain(g, job, opts, i, ch)
         g.target(ch.name, [c.rest])

@@ -25,7 +25,7 @@ from spinup.graph import Graph, Node
 from spinup.job import Job
 from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
 from workflows.contour_training import parse_seeds
-from workflows.drawing_spinup import Options, character_chain, geometry, motion_chain
+from workflows.drawing_spinup import Options, character_chain, geometry, motion_chain, motion_nodes
 from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
 
 VARIANTS = {"no-cut-no-thin": (False, False), "only-cut": (True, False), "cut-and-thin": (True, True)}
@@ -56,8 +56,7 @@ def build(job: Job) -> Graph:
         raise JobError(f"{job.path}: key 'options.ablation_characters': unknown character {sorted(unknown)[0]!r}")
     ab1_motion, ab1_camera = (opts.ab1_clip or f"{job.motions[0].name}/{job.cameras[-1].name}").split("/")
     g = Graph()
-    motions = {m.name: g.add("read_motion", f"motions/{m.name}", job.params_for("read_motion", m.params),
-                             bvh=_source(m, i)) for i, m in enumerate(job.motions)}
+    motions = motion_nodes(g, job)
     if opts.contour == "none":
         raise JobError(f"{job.path}: key 'options.contour': the paper's figures compare contour removal; expected ffc or baseline")
     col: dict[str, list[Node]] = {k: [] for k in ("prep", "clips", "contour", "inpaint", "classical", "classical_inp",
@@ -99,12 +98,6 @@ def build(job: Job) -> Graph:
             _low_edges(g, job, opts, ch, c, clips, ab1_motion, ab1_camera, col)
     _figures(g, job, opts, col, ab2_rows, list(clips))
     return g
-
-
-def _source(m, i):
-    from spinup.graph import Source
-
-    return Source(m.bvh, f"motions[{i}].bvh")
 
 
 def _low_edges(g, job, opts, ch, c, clips, motion_name, camera, col) -> None:

@@ -8,18 +8,12 @@ from pathlib import Path
 
 import pytest
 
-from conftest import EXAMPLES, spinup
+from conftest import EXAMPLES, spinup, tiny_job
 
 
 @pytest.fixture(scope="module")
 def built(tmp_path_factory) -> Path:
-    root = tmp_path_factory.mktemp("report")
-    shutil.copytree(EXAMPLES / "characters" / "char2", root / "char2")
-    shutil.copy(EXAMPLES / "motions" / "wave_hello.bvh", root / "wave.bvh")
-    (root / "job.toml").write_text(
-        'preset = "tiny"\n[[characters]]\nname = "char2"\ndrawing = "char2/texture.png"\n'
-        'mask = "char2/mask.png"\njoints = "char2/char_cfg.yaml"\n'
-        '[[motions]]\nname = "wave"\nbvh = "wave.bvh"\n')
+    root = tiny_job(tmp_path_factory.mktemp("report"))
     spinup("make", "job.toml", "-j", "2", cwd=root)
     return root
 
@@ -36,8 +30,8 @@ def test_report_lists_every_task_and_copies_what_it_shows(built: Path):
 
 
 def test_report_of_an_unbuilt_target_says_so(built: Path, tmp_path: Path):
-    shutil.copy(EXAMPLES / "motions" / "dab.bvh", built / "dab.bvh")
-    job = (built / "job.toml").read_text() + '[[motions]]\nname = "dab"\nbvh = "dab.bvh"\n'
+    shutil.copy(EXAMPLES / "motions" / "zombie.bvh", built / "zombie.bvh")
+    job = (built / "job.toml").read_text() + '[[motions]]\nname = "zombie"\nbvh = "zombie.bvh"\n'
     (built / "job2.toml").write_text(job)
     out = spinup("report", "job2.toml", str(tmp_path / "rep"), cwd=built).stdout
     assert "not built yet" in out
