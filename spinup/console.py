@@ -40,13 +40,18 @@ class Console:
             if (ev["task"], ev["target"]) not in self._finished:  # late events of a finished task
                 self._bar(ev)
             return
+        if ev["event"] == "warning":
+            self._print(f"{'warning':<9} {ev['task']:<22} {ev['target']:<20} {ev['message']}")
+            return
         if ev["event"] != "start":
             self._finished.add((ev["task"], ev["target"]))
         if ev["event"] in ("ran", "failed", "cached") and (ev["task"], ev["target"]) in self._bars:
             self._progress.remove_task(self._bars.pop((ev["task"], ev["target"])))  # type: ignore[union-attr]
         if ev["event"] == "cached" and self.quiet_cached:
             return
-        text = event_line(ev)
+        self._print(event_line(ev))
+
+    def _print(self, text: str) -> None:
         try:
             if self._progress is not None:
                 self._progress.console.print(text, markup=False, highlight=False)

@@ -212,6 +212,12 @@ class TaskContext:
         self._last = now
         self.emit({"event": "progress", "task": self.task, "target": self.target, "done": done, "total": total, "label": label})
 
+    def warn(self, message: str) -> None:
+        """Tell the user something about this task's input (one line in the task log and on the console)."""
+        print(f"warning: {message}", flush=True)
+        if self.emit is not None:
+            self.emit({"event": "warning", "task": self.task, "target": self.target, "message": message})
+
     def progress(self, items: Iterable[T], total: int | None = None, label: str = "") -> Iterator[T]:
         """Yield `items`, reporting progress as each one is consumed."""
         if total is None and hasattr(items, "__len__"):

@@ -256,8 +256,9 @@ def style_table(doc: dict[str, Any]) -> str:
 def command(add_parser) -> None:
     """Add `spinup eval` to the CLI's subcommands."""
     ev = add_parser("eval", help="measure a stage (contour removal, geometry, motion retargeting)")
-    ev.add_argument("what", choices=["contour", "geometry", "motion", "style"])
-    ev.add_argument("--seeds", default=None, help="synthetic held-out seeds A:B (contour: 100000:100064, geometry: 100000:100008)")
+    ev.add_argument("what", choices=["contour", "geometry", "motion", "prepare", "style"])
+    ev.add_argument("--seeds", default=None, help="synthetic held-out seeds A:B (contour: 100000:100064, "
+                    "geometry: 100000:100008, prepare: 100000:100096)")
     ev.add_argument("--job", type=Path, default=None, help="real drawings (and motions) to score (default: the bundled demo job)")
     ev.add_argument("--weights", type=Path, default=None, help="FFC weights (default: the shipped ones)")
     ev.add_argument("--json", type=Path, default=None, metavar="FILE", help="also write the results as JSON")
@@ -268,7 +269,8 @@ def command(add_parser) -> None:
     ev.add_argument("--overlays", type=Path, default=None, metavar="DIR",
                     help="contour: write the real drawings' overlays (kept ink green, removed red) into DIR")
     ev.add_argument("--sheet", type=Path, default=None, metavar="PNG",
-                    help="motion: also render every clip from the front at 2 fps and write a contact sheet")
+                    help="motion: also render every clip from the front at 2 fps and write a contact sheet; "
+                    "prepare: write the contact sheet of masks and joints")
     ev.add_argument("-j", "--jobs", type=int, default=2)
     ev.set_defaults(handler=run_eval)
 
@@ -285,6 +287,10 @@ def run_eval(args) -> int:
             doc = contour(open_store(args), executor, console, seeds=args.seeds or "100000:100064",
                            job=args.job, weights=args.weights, real=args.real, pen=args.pen,
                            overlays=args.overlays)
+        elif args.what == "prepare":
+            from workflows.prepare_report import prepare
+
+            doc = prepare(open_store(args), executor, console, seeds=args.seeds or "100000:100096", sheet=args.sheet)
         elif args.what == "style":
             doc = style(open_store(args), executor, console, job=args.job)
         elif args.what == "motion":
@@ -294,8 +300,10 @@ def run_eval(args) -> int:
     finally:
         console.close()
         executor.close()
+    from workflows.prepare_report import prepare_table
+
     tables = {"contour": contour_table, "geometry": geometry_table, "motion": motion_table,
-              "style": style_table}
+              "prepare": prepare_table, "style": style_table}
     print(tables[args.what](doc))
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 from spinup.errors import InputError
 from spinup.task import Field, Params, TaskContext, task
@@ -50,8 +50,16 @@ class PrepareParams(Params):
     seg_offset: float = Field(
         8.0, ge=0.0, le=128.0, description="how much darker than its surroundings ink is, 8-bit levels (darkest channel)"
     )
-    seg_close: int = Field(2, ge=0, le=20, description="3x3 closing iterations that join broken strokes, count")
-    seg_dilate: int = Field(2, ge=0, le=20, description="3x3 dilation iterations covering strokes' soft edge, count")
+    seg_method: Literal["ink", "flood"] = Field(
+        "ink", description="automatic segmentation: 'ink' (edge at the outline's outer edge, pen-lift gaps closed) "
+        "or 'flood' (the recipe before issue 11: closed and dilated ink, about 2 px wide); see tasks.image.segment")
+    seg_gap: float = Field(
+        0.03, ge=0.0, le=0.2, description="widest pen-lift gap drawn shut ('ink'), fraction of the character's size")
+    seg_holes: bool = Field(False, description="keep paper-coloured holes of a coloured drawing (between an arm "
+                            "and the body) out of the mask ('ink'), flag")
+    joints_model: Literal["auto", "net", "skeleton"] = Field(
+        "auto", description="how joints are estimated without a char_cfg: the keypoint network (net), the mask's "
+        "skeleton (skeleton), or the network with the skeleton as fallback (auto); choice, docs/prepare.md")
 
 
 @dataclass(frozen=True)
@@ -63,21 +71,27 @@ class Prepared:
     joints: np.ndarray
     estimated: bool
     crop: SquareCrop
+    confidence: np.ndarray | None = None  # (16,) 0..1 per joint; None for given joints (confidence 1)
+    joints_method: str = "given"  # given | net | skeleton
 
 
 def choose_mask(
     rgb: np.ndarray, alpha: np.ndarray | None, given: np.ndarray | None, params: PrepareParams
-) -> tuple[np.ndarray, str]:
+) -> tuple[np.ndarray, str, int]:
     """Pick the (H, W) bool foreground and name its source: a given mask, else translucent alpha, else
-    segmentation of the (H, W, 3) photo."""
-    from tasks.image.segment import segment_drawing
+    segmentation of the (H, W, 3) photo; also say how many characters segmentation saw (1 otherwise)."""
+    from tasks.image.segment import segment, segment_flood
 
     if given is not None:
-        return given, "mask"
+        return given, "mask", 1
     if alpha is not None and alpha.min() < 255:
-        return alpha > 127, "alpha"
+        return alpha > 127, "alpha", 1
     p = params
-    return segment_drawing(rgb, p.seg_work_size, p.seg_block, p.seg_offset, p.seg_close, p.seg_dilate), "segmentation"
+    if p.seg_method == "flood":
+        seg = segment_flood(rgb, p.seg_work_size, p.seg_block, p.seg_offset)
+    else:
+        seg = segment(rgb, p.seg_work_size, p.seg_block, p.seg_offset, gap=p.seg_gap, holes=p.seg_holes)
+    return seg.mask, "segmentation", seg.characters
 
 
 def crop_box(mask: np.ndarray, joints: np.ndarray | None) -> tuple[int, int, int, int]:
@@ -92,10 +106,13 @@ def crop_box(mask: np.ndarray, joints: np.ndarray | None) -> tuple[int, int, int
 
 
 def prepare_arrays(
-    rgb: np.ndarray, mask: np.ndarray, joints: np.ndarray | None, resolution: int, margin: float
+    rgb: np.ndarray, mask: np.ndarray, joints: np.ndarray | None, resolution: int, margin: float,
+    joints_model: str = "auto",
 ) -> Prepared:
-    """Crop (H, W, 3) `rgb` and (H, W) bool `mask` to a padded square; map or estimate (16, 2) joints."""
-    from tasks.image.joint_estimate import estimate_joints
+    """Crop (H, W, 3) `rgb` and (H, W) bool `mask` to a padded square; map or estimate (16, 2) joints
+    (estimation by `joints_model`, as PrepareParams.joints_model)."""
+    from tasks.image.keypoint_net import estimate
+    from tasks.image.keypoint_weights import shipped_weights
 
     crop = square_crop(crop_box(mask, joints), margin, resolution)
     drawing = resize_color(cut_square(rgb, crop, 255), resolution)
@@ -106,12 +123,26 @@ def prepare_arrays(
         )
     if joints is not None:
         return Prepared(drawing, small, crop.apply(joints), False, crop)
-    return Prepared(drawing, small, estimate_joints(small), True, crop)
+    xy, conf, used = estimate(drawing, small, joints_model, None if joints_model == "skeleton" else shipped_weights())
+    return Prepared(drawing, small, xy, True, crop, conf, used)
 
 
-def overlay(drawing: np.ndarray, mask: np.ndarray, joints: np.ndarray) -> np.ndarray:
-    """Draw the mask outline and the skeleton on a copy of the (R, R, 3) prepared drawing."""
-    return draw_skeleton(draw_outline(drawing, mask, (255, 170, 0), 2), joints, max(2, drawing.shape[0] // 128))
+def overlay(drawing: np.ndarray, mask: np.ndarray, joints: np.ndarray, confidence: np.ndarray | None = None
+            ) -> np.ndarray:
+    """Draw the mask outline and the skeleton on a copy of the (R, R, 3) prepared drawing; joints whose
+    `confidence` is below keypoint_net.LOW_CONFIDENCE get a hollow red ring."""
+    from tasks.image.keypoint_net import mark_low_confidence
+
+    radius = max(2, drawing.shape[0] // 128)
+    out = draw_skeleton(draw_outline(drawing, mask, (255, 170, 0), 2), joints, radius)
+    return out if confidence is None else mark_low_confidence(out, joints, confidence, radius)
+
+
+def confidence_dict(confidence: np.ndarray | None) -> dict[str, float]:
+    """Name the (16,) per-joint confidences (1.0 each for given joints), rounded for stable JSON bytes."""
+    if confidence is None:
+        return {n: 1.0 for n in JOINT_NAMES}
+    return {n: round(float(c), 4) for n, c in zip(JOINT_NAMES, confidence)}
 
 
 def joints_document(prep: Prepared, source_size: tuple[int, int], mask_source: str) -> dict:
@@ -121,6 +152,8 @@ def joints_document(prep: Prepared, source_size: tuple[int, int], mask_source: s
         "joints": joints_dict(prep.joints),
         "parents": dict(PARENTS),
         "estimated": prep.estimated,
+        "joints_method": prep.joints_method,
+        "confidence": confidence_dict(prep.confidence),
         "transform": {"scale": round(prep.crop.scale, 12), "offset": [round(ox, 9), round(oy, 9)]},
         "size": [prep.drawing.shape[1], prep.drawing.shape[0]],
         "source_size": list(source_size),
@@ -148,7 +181,10 @@ def prepare(
     elif joints is not None:  # any other joint tree (tasks.common.joint_tree): a quadruped, a six-armed bug, ...
         tree = read_tree(joints, (w, h), "joints")
         xy = tree_array(tree)
-    fg, source = choose_mask(rgb, alpha, given, params)
+    fg, source, seen = choose_mask(rgb, alpha, given, params)
+    if seen > 1:
+        ctx.warn(f"drawing: segmentation saw {seen} characters on the sheet; kept the largest "
+                 "(crop the photo or pass a mask to choose another)")
     if not fg.any():
         raise InputError(
             f"drawing: automatic segmentation found no character in the {w}x{h} image; "
@@ -156,16 +192,17 @@ def prepare(
         )
     if alpha is not None and alpha.min() < 255:
         rgb = composite_over_white(rgb, alpha)
-    prep = prepare_arrays(rgb, fg, xy, params.resolution, params.margin)
+    prep = prepare_arrays(rgb, fg, xy, params.resolution, params.margin, params.joints_model)
     write_png(ctx.out / "drawing.png", prep.drawing)
     write_png(ctx.out / "mask.png", prep.mask)
     if tree is None:
         doc = joints_document(prep, (w, h), source)
-        drawn = overlay(prep.drawing, prep.mask, prep.joints)
+        drawn = overlay(prep.drawing, prep.mask, prep.joints, prep.confidence)
     else:
         doc = tree_document(prep, tree, (w, h), source)
         drawn = draw_tree(draw_outline(prep.drawing, prep.mask, (255, 170, 0), 2), tree.names, tree.parents,
                           prep.joints, max(2, prep.drawing.shape[0] // 128))
+    doc["characters_seen"] = seen
     (ctx.out / "joints.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
     write_png(ctx.out / "overlay.png", drawn)
 

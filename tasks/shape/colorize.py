@@ -5,7 +5,10 @@ surface lies more than `tolerance` in front of it at its pixel and it does not f
 (n_z >= 0), and by the back camera likewise (n_z < 0); it takes the contour-free drawing's colour,
 or the back image's (a back-camera view: mirrored). Vertices neither view sees (the inner side of
 an arm against the body, between the legs) get the inverse-edge-length weighted mean of their
-coloured neighbours, grown ring by ring.
+coloured neighbours, grown ring by ring. Colours are read a few pixels inside the mask's edge, and
+never from paper-coloured pixels near it (`colour_source`): the steep sides of the mesh take
+their colours from the silhouette's outermost pixels, so paper there would paint white stripes
+over every part that turns from the camera.
 """
 
 from __future__ import annotations
@@ -21,6 +24,10 @@ if TYPE_CHECKING:
     import numpy as np
 
 REFERENCE_SIDE = 512
+# A pixel has the paper's colour when no channel differs from the paper's by this much, 8-bit levels.
+PAPER_DELTA = 20.0
+# A paper-coloured region reaching the mask's rim smaller than this share of the mask is paper.
+PAPER_POCKET = 0.03
 
 
 class ColorizeParams(Params):
@@ -31,6 +38,9 @@ class ColorizeParams(Params):
     rim_inset: float = Field(
         3.0, ge=0, le=50, description="colours are read this far inside the mask's edge, pixels (a segmentation "
         "mask runs a little past the ink, so its edge pixels show paper)")
+    rim_band: float = Field(
+        10.0, ge=0, le=100, description="within this distance of the mask's edge, paper-coloured pixels lend "
+        "no colour (the sides take the character's own colours instead), pixels")
     turntable_views: int = Field(8, ge=1, le=36, description="views in the turntable preview, count (even azimuths)")
     turntable_size: int = Field(256, ge=32, le=1024, description="side of one turntable view, pixels")
 
@@ -98,27 +108,62 @@ def fill_unseen(verts: np.ndarray, faces: np.ndarray, colors: np.ndarray, known:
     return out
 
 
-def vertex_colors(verts: np.ndarray, faces: np.ndarray, front: np.ndarray, back: np.ndarray, mask: np.ndarray,
-                  tolerance: float, rim_inset: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Colour (N, 3) vertices from the (R, R, 3) front and back-camera images over the (R, R) mask,
-    reading colours `rim_inset` pixels inside its edge; returns (N, 3) uint8 colours and the (N,)
-    bool front- and back-seen sets."""
+def colour_source(img: np.ndarray, mask: np.ndarray, paper: np.ndarray | None, rim_inset: float,
+                  rim_band: float) -> np.ndarray:
+    """Choose the (R, R) bool pixels of (R, R, 3) `img` whose colours vertices may take: the mask
+    `rim_inset` pixels in (parts thinner than twice that keep their middle), without pixels within
+    `rim_band` of the edge that have the (3,) `paper` colour (a mask that runs past the ink shows
+    paper there; a white shirt keeps its white from further in)."""
     import numpy as np
     from scipy import ndimage as ndi
+
+    dist = ndi.distance_transform_edt(mask)
+    # A part thinner than twice the inset keeps its middle rather than borrowing a neighbour's colour.
+    local = ndi.maximum_filter(dist, size=int(2 * rim_inset) * 2 + 1)
+    core = mask & (dist > np.minimum(rim_inset, 0.5 * local))
+    if paper is None or rim_band <= 0:
+        return core
+    papery = mask & (np.abs(img.astype(np.float32) - paper).max(axis=2) < PAPER_DELTA)
+    near = papery & (dist <= rim_band)
+    # A small paper pocket reaching the band (between an arm and the body, where a wide mask merged
+    # them) is paper too; a large one (a white shirt) is the drawing's own colour.
+    lab, n = ndi.label(papery & ~near, np.ones((3, 3), bool))
+    area = np.bincount(lab.ravel(), minlength=n + 1)
+    touches = np.bincount(lab[ndi.binary_dilation(near)], minlength=n + 1) > 0
+    pocket = touches & (area < PAPER_POCKET * mask.sum())
+    pocket[0] = False
+    keep = core & ~near & ~pocket[lab]
+    # Where every pixel of a part is paper-coloured (a white drawing), its colour is its own.
+    return keep if keep.any() else core
+
+
+def paper_colour(drawing: np.ndarray, mask: np.ndarray) -> np.ndarray | None:
+    """The median colour of the (R, R, 3) prepared drawing outside its (R, R) bool mask; (3,) or None."""
+    import numpy as np
+
+    out = drawing[~mask]
+    return np.median(out, axis=0).astype(np.float32) if len(out) else None
+
+
+def vertex_colors(verts: np.ndarray, faces: np.ndarray, front: np.ndarray, back: np.ndarray, mask: np.ndarray,
+                  tolerance: float, rim_inset: float = 0.0, paper: np.ndarray | None = None,
+                  rim_band: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Colour (N, 3) vertices from the (R, R, 3) front and back-camera images over the (R, R) mask,
+    reading colours as `colour_source` allows (never the (3,) `paper` colour near the edge); returns
+    (N, 3) uint8 colours and the (N,) bool front- and back-seen sets."""
+    import numpy as np
 
     from tasks.common.mesh_io import world_to_pixel
 
     side = mask.shape[0]
     seen_f, seen_b = visibility(verts, faces, side, tolerance)
     uv = world_to_pixel(verts, side)
-    dist = ndi.distance_transform_edt(mask)
-    # A part thinner than twice the inset keeps its middle rather than borrowing a neighbour's colour.
-    local = ndi.maximum_filter(dist, size=int(2 * rim_inset) * 2 + 1)
-    core = mask & (dist > np.minimum(rim_inset, 0.5 * local))
     col = np.zeros((len(verts), 3))
-    col[seen_f] = sample_image(spread_colors(front, core), uv[seen_f])
+    src_f = colour_source(front, mask, paper, rim_inset, rim_band)
+    col[seen_f] = sample_image(spread_colors(front, src_f), uv[seen_f])
     mirrored = np.column_stack([side - 1 - uv[:, 0], uv[:, 1]])  # the back camera sees x flipped
-    col[seen_b] = sample_image(spread_colors(back, core[:, ::-1]), mirrored[seen_b])
+    src_b = colour_source(back, mask[:, ::-1], paper, rim_inset, rim_band)
+    col[seen_b] = sample_image(spread_colors(back, src_b), mirrored[seen_b])
     col = fill_unseen(verts, faces, col, seen_f | seen_b)
     return np.clip(np.rint(col), 0, 255).astype(np.uint8), seen_f, seen_b
 
@@ -158,14 +203,15 @@ def colorize(ctx: TaskContext, params: ColorizeParams, prepared: Path, inpainted
 
     from tasks.common.mesh_raster import vertex_normals
 
-    _, mask = read_prepared(prepared)
+    drawing, mask = read_prepared(prepared)
     front = read_image(Path(inpainted) / "inpainted.png", "inpainted/inpainted.png", mask.shape)
     back = read_image(Path(shape) / "back.png", "shape/back.png", mask.shape)
     verts, faces, _ = read_ply(Path(mesh) / "mesh.ply", "mesh/mesh.ply")
     edge = float(np.linalg.norm(verts[faces[:, 0]] - verts[faces[:, 1]], axis=1).mean())
     tol = max(params.tolerance * mask.shape[0] / REFERENCE_SIDE, 1.5 * edge)
     k = mask.shape[0] / REFERENCE_SIDE
-    colors, _, _ = vertex_colors(verts, faces, front, back, mask, tol, params.rim_inset * k)
+    colors, _, _ = vertex_colors(verts, faces, front, back, mask, tol, params.rim_inset * k,
+                                 paper_colour(drawing, mask), params.rim_band * k)
     write_ply(ctx.out / "mesh.ply", verts, faces, colors)
     write_glb(ctx.out / "mesh.glb", verts, faces, colors, vertex_normals(verts, faces))
     write_png(ctx.out / "turntable.png",

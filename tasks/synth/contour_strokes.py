@@ -211,19 +211,25 @@ class Sheet:
 
 
 def stroke_sheet(albedo: np.ndarray, silhouette: np.ndarray, edges: np.ndarray, rng: np.random.Generator,
-                 style: Style | None = None, pen: np.ndarray | None = None) -> Sheet:
+                 style: Style | None = None, pen: np.ndarray | None = None, paper: np.ndarray | None = None,
+                 scan: bool = True) -> Sheet:
     """Colour (H, W, 3) uint8 `albedo` onto paper and stroke the (H, W) bool centre lines `edges`, and
     the interior linework `pen` (not labelled) with the same pen. Without `pen` (or an empty one) the
-    random draws, hence the sheet, are exactly those of the contour alone."""
+    random draws, hence the sheet, are exactly those of the contour alone.
+
+    `paper`: an (H, W, 3) float 0-255 sheet to draw on instead of a fresh random paper (then no paper
+    is drawn from `rng`); `scan=False` skips the scan (tint, blur, noise, JPEG) and returns drawing and
+    clean as float32 0-255. Colouring and strokes only multiply the paper, so drawing on a sheet of 255
+    gives the drawing's transmission (tasks.synth.synth_photos). The defaults are the original sheet."""
     import cv2
     import numpy as np
 
     h, w = silhouette.shape
     style = style or sample_style(rng, h)
-    sheet = paper_sheet(rng, style, (h, w))
+    sheet = paper_sheet(rng, style, (h, w)) if paper is None else np.asarray(paper, np.float32)
     clean = _fill(cv2, np, rng, style, albedo, silhouette, sheet)
     if not edges.any():
-        d_img, c_img = _scan(cv2, np, rng, style, [clean, clean])
+        d_img, c_img = _scan(cv2, np, rng, style, [clean, clean]) if scan else (clean, clean)
         return Sheet(d_img, c_img, silhouette.copy(), np.zeros_like(silhouette))
     lines = edges if pen is None or not pen.any() else edges | pen
     dist, lab = cv2.distanceTransformWithLabels((~lines).astype(np.uint8), cv2.DIST_L2, 5,
@@ -256,7 +262,7 @@ def stroke_sheet(albedo: np.ndarray, silhouette: np.ndarray, edges: np.ndarray, 
         part_col = albedo.reshape(-1, 3)[near].astype(np.float32)
         col = np.where(part_col.max(-1, keepdims=True) > 235, col, part_col * 0.45)
     drawn = clean * (1.0 - alpha * (1.0 - col / 255.0))
-    d_img, c_img = _scan(cv2, np, rng, style, [drawn, clean])
+    d_img, c_img = _scan(cv2, np, rng, style, [drawn, clean]) if scan else (drawn, clean)
     contour = foot if lines is edges else foot & edges.reshape(-1)[near].reshape(h, w)
     return Sheet(d_img, c_img, silhouette | foot, contour)
 

@@ -156,6 +156,33 @@ def test_front_visible_vertices_take_the_drawing_colours() -> None:
     assert (col[seen_b & ~seen_f] == 7).all()
 
 
+def side_paper_share(tmp_path: Path, ring: int, **colorize_kw) -> float:
+    """Run the chain on a character whose mask runs `ring` pixels onto the paper; return the share of
+    side-wall vertices (facing left or right, as a 90-degree turn shows them) that are paper-white."""
+    rgb, mask = character(256)
+    wide = cv2.dilate(mask.astype(np.uint8), np.ones((3, 3), np.uint8), iterations=ring) > 0
+    write_prepared(tmp_path, rgb, wide)
+    out = run_chain(tmp_path) if not colorize_kw else None
+    if out is None:  # the same chain, colouring with other settings
+        out = run_chain(tmp_path)
+        v, f, _ = read_ply(out / "mesh.ply")
+        back = cv2.imread(str(tmp_path / "shape" / "back.png"))[:, :, ::-1]
+        c, _, _ = vertex_colors(v, f, rgb, back, wide, 1.5, **colorize_kw)
+    else:
+        v, f, c = read_ply(out / "mesh.ply")
+    from tasks.common.mesh_raster import vertex_normals
+
+    side = np.abs(vertex_normals(v, f)[:, 0]) > 0.7
+    return float((c[side] >= 235).all(axis=1).mean())
+
+
+def test_turned_character_shows_no_paper_from_a_wide_mask(tmp_path: Path) -> None:
+    # The drawing has no white: a mask 4 px (8 px at 512) wider than the ink must not paint the sides
+    # white. Reading colours only 1.5 px in (the setting before issue 11) does.
+    assert side_paper_share(tmp_path / "new", 4) < 0.02
+    assert side_paper_share(tmp_path / "old", 4, rim_inset=1.5) > 0.2
+
+
 def test_back_image_drops_small_marks_and_keeps_regions() -> None:
     img = np.full((256, 256, 3), 255, np.uint8)
     cv2.circle(img, (128, 128), 100, (230, 150, 50), -1)

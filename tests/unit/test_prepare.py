@@ -15,19 +15,22 @@ from spinup.task import TaskContext
 from tasks.image.joint_estimate import estimate_joints
 from tasks.common.joints import JOINT_NAMES
 from tasks.image.prepare import PrepareParams, prepare, prepare_arrays
-from tasks.common.raster import read_mask, read_rgba
-from tasks.image.segment import segment_drawing
+from tasks.common.raster import read_mask, read_rgba, resize_mask
+from tasks.evaluation.prepare_scores import iou, paper_pixels, paper_ring_share
+from tasks.image.ink import snap_edge
+from tasks.image.segment import segment_drawing, shrink
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 CHARS = [EXAMPLES / "characters" / f"char{i}" for i in range(1, 5)]
 
-# Automatic segmentation of texture.png vs the given mask.png, IoU measured with the defaults:
-# char1 0.9982, char2 0.9956, char3 0.9963, char4 0.9939.
+# Segmentation of texture.png vs the given mask.png (AnimatedDrawings' masks, whose outer 2-px ring is
+# 55-88 % paper), measured with the defaults at the working size (tests below, docs/prepare.md):
+#   flood (before issue 11): IoU 0.9982, 0.9956, 0.9963, 0.9939; ring paper 65, 87, 53, 84 %.
+#   ink (now): IoU against the given mask snapped to the ink's edge 0.9946, 0.9593, 0.9901, 0.9494;
+#   ring paper 2.8, 8.4, 4.5, 0.2 %. char4's photo: flood 0.983; ink 0.957 tight, ring 0.2 %.
 SEG_IOU_MIN = 0.99
-# char4's photo: texture.png is the crop at (222, 409) of the photo shrunk to 1000 px on its long
-# side (found by template matching, score 0.998); IoU there measured 0.983.
-PHOTO_BOX = (222, 409)
-PHOTO_LONG_SIDE = 1000
+TIGHT_IOU_MIN = 0.94
+RING_MAX = 0.10
 PHOTO_IOU_MIN = 0.97
 # Estimated vs char_cfg joints at 512 px, measured with the defaults (pixels):
 #   mean per character 12.1, 16.1, 10.3, 13.0 (all 12.8); max 26.8, 43.7 (char2's hips: a skirt), 22.7, 30.6.
@@ -49,10 +52,6 @@ def cfg_joints(char: Path) -> np.ndarray:
     cfg = yaml.safe_load((char / "char_cfg.yaml").read_text())
     locs = {j["name"]: j["loc"] for j in cfg["skeleton"]}
     return np.array([locs[n] for n in JOINT_NAMES], float)
-
-
-def iou(a: np.ndarray, b: np.ndarray) -> float:
-    return float((a & b).sum() / (a | b).sum())
 
 
 def gray(path: Path) -> np.ndarray:
@@ -130,23 +129,39 @@ def test_small_resolution(tmp_path: Path) -> None:
     assert gray(tmp_path / "mask.png").shape == (128, 128) and doc["size"] == [128, 128]
 
 
+def tight_scores(rgb: np.ndarray, given: np.ndarray, method: str) -> tuple[float, float, float]:
+    """IoU against the given mask, IoU against it snapped to the ink's edge, and the paper share of
+    the segmentation's outer 2-px ring; all at the segmentation's working size."""
+    small = shrink(rgb, PrepareParams().seg_work_size)
+    truth = resize_mask(given, small.shape[:2])
+    seg = resize_mask(segment_drawing(rgb, method), small.shape[:2])
+    tight = snap_edge(small.min(axis=2), truth, reach=3)
+    return iou(seg, truth), iou(seg, tight), paper_ring_share(seg, paper_pixels(small, truth))
+
+
 @pytest.mark.parametrize("char", CHARS, ids=lambda p: p.name)
-def test_segmentation_matches_given_mask(char: Path) -> None:
+def test_flood_segmentation_matches_given_mask(char: Path) -> None:
+    # The recipe before issue 11 reproduces AnimatedDrawings' masks, paper ring included.
     rgb, _ = read_rgba(char / "texture.png", "drawing")
-    assert iou(segment_drawing(rgb), read_mask(char / "mask.png", "mask")) >= SEG_IOU_MIN
+    assert iou(segment_drawing(rgb, "flood"), read_mask(char / "mask.png", "mask")) >= SEG_IOU_MIN
+
+
+@pytest.mark.parametrize("char", CHARS, ids=lambda p: p.name)
+def test_ink_segmentation_hugs_the_ink(char: Path) -> None:
+    rgb, _ = read_rgba(char / "texture.png", "drawing")
+    given = read_mask(char / "mask.png", "mask")
+    _, tight, ring = tight_scores(rgb, given, "ink")
+    _, _, given_ring = tight_scores(rgb, given, "flood")
+    assert tight >= TIGHT_IOU_MIN
+    assert ring <= RING_MAX and ring < 0.2 * given_ring
 
 
 def test_segmentation_of_char4_photo() -> None:
     rgb, _ = read_rgba(CHARS[3] / "original_img.png", "drawing")
-    seg = segment_drawing(rgb)
-    h, w = seg.shape
-    s = PHOTO_LONG_SIDE / max(h, w)
-    small = cv2.resize(seg.astype(np.uint8), (round(w * s), round(h * s)), interpolation=cv2.INTER_AREA) > 0
-    given = read_mask(CHARS[3] / "mask.png", "mask")
-    truth = np.zeros_like(small)
-    x, y = PHOTO_BOX
-    truth[y : y + given.shape[0], x : x + given.shape[1]] = given
-    assert iou(small, truth) >= PHOTO_IOU_MIN
+    given = read_mask(CHARS[3] / "photo_mask.png", "mask")
+    assert iou(segment_drawing(rgb, "flood"), given) >= PHOTO_IOU_MIN
+    _, tight, ring = tight_scores(rgb, given, "ink")
+    assert tight >= TIGHT_IOU_MIN and ring <= 0.02
 
 
 def test_segmentation_of_garlic_photo() -> None:

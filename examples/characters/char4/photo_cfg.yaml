@@ -1,0 +1,84 @@
+# char_cfg.yaml mapped onto original_img.png: texture.png is its crop at (222, 409) of the photo shrunk to 1000 px (template match 0.998)
+height: 4032
+skeleton:
+- loc:
+  - 1267.6
+  - 2965.0
+  name: root
+  parent: null
+- loc:
+  - 1267.6
+  - 2965.0
+  name: hip
+  parent: root
+- loc:
+  - 1352.2
+  - 2428.8
+  name: torso
+  parent: hip
+- loc:
+  - 1396.6
+  - 1924.8
+  name: neck
+  parent: torso
+- loc:
+  - 1247.4
+  - 2448.9
+  name: right_shoulder
+  parent: torso
+- loc:
+  - 1041.8
+  - 2263.5
+  name: right_elbow
+  parent: right_shoulder
+- loc:
+  - 985.3
+  - 1908.7
+  name: right_hand
+  parent: right_elbow
+- loc:
+  - 1453.0
+  - 2412.7
+  name: left_shoulder
+  parent: torso
+- loc:
+  - 1642.5
+  - 2243.3
+  name: left_elbow
+  parent: left_shoulder
+- loc:
+  - 1695.0
+  - 1868.3
+  name: left_hand
+  parent: left_elbow
+- loc:
+  - 1154.7
+  - 2973.1
+  name: right_hip
+  parent: root
+- loc:
+  - 1078.1
+  - 3235.2
+  name: right_knee
+  parent: right_hip
+- loc:
+  - 1021.6
+  - 3533.5
+  name: right_foot
+  parent: right_knee
+- loc:
+  - 1380.5
+  - 2952.9
+  name: left_hip
+  parent: root
+- loc:
+  - 1396.6
+  - 3215.0
+  name: left_knee
+  parent: left_hip
+- loc:
+  - 1396.6
+  - 3497.3
+  name: left_foot
+  parent: left_knee
+width: 3024

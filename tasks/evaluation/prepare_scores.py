@@ -1,0 +1,54 @@
+"""Score a segmentation against ground truth: mask IoU and the paper on the mask's rim.
+
+Used by `spinup eval prepare` (tasks.evaluation.eval_prepare; joints: tasks.evaluation.joint_scores). On synthetic photos the paper is
+known exactly (everything outside the true mask); on real photos a pixel is paper when it is less
+than PAPER_CONTRAST levels darker (darkest channel) than the paper measured just outside the mask.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import numpy as np
+
+# A real photo's pixel is paper when it is less than this much darker than the paper nearby, levels.
+PAPER_CONTRAST = 15.0
+# The rim whose paper share is reported: this many pixels inside the mask's edge.
+RING = 2
+
+
+def iou(a: np.ndarray, b: np.ndarray) -> float:
+    """Intersection over union of two (H, W) bool masks (1.0 when both are empty)."""
+    union = int((a | b).sum())
+    return float((a & b).sum() / union) if union else 1.0
+
+
+def ring(mask: np.ndarray, width: int = RING) -> np.ndarray:
+    """The outer `width` pixels of an (H, W) bool mask; (H, W) bool."""
+    import cv2
+    import numpy as np
+
+    inner = cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8), iterations=width,
+                      borderType=cv2.BORDER_CONSTANT, borderValue=0)
+    return mask & ~inner.astype(bool)
+
+
+def paper_pixels(rgb: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """Mark the paper of a real (H, W, 3) photo: pixels barely darker than the paper just outside the
+    (H, W) bool `reference` mask (a local mean over clearly outside pixels); (H, W) bool."""
+    import cv2
+    import numpy as np
+
+    dark = rgb.min(axis=2).astype(np.float32)
+    outside = (~cv2.dilate(reference.astype(np.uint8), np.ones((3, 3), np.uint8), iterations=4).astype(bool))
+    w = outside.astype(np.float32)
+    sigma = max(4.0, 0.01 * max(dark.shape))
+    level = cv2.GaussianBlur(dark * w, (0, 0), sigma) / np.maximum(cv2.GaussianBlur(w, (0, 0), sigma), 1e-6)
+    return (level - dark) < PAPER_CONTRAST
+
+
+def paper_ring_share(mask: np.ndarray, paper: np.ndarray) -> float:
+    """Share of the (H, W) bool mask's outer ring that is (H, W) bool paper (0 for an empty mask)."""
+    r = ring(mask)
+    return float(paper[r].mean()) if r.any() else 0.0

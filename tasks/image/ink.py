@@ -1,0 +1,179 @@
+"""Clean up the ink of a drawing photographed on paper: half-coverage edges, ruled lines, pen-lift gaps.
+
+Pure array functions used by tasks.image.segment, on the darkest of the three channels (so yellow
+crayon counts as ink).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import numpy as np
+
+# Ink closer than this to a stroke's strongest pixel, in units of that contrast, is the stroke's soft edge.
+HALF_COVERAGE = 0.5
+# Connected ink smaller than this share of the working image's area is paper grain or JPEG noise.
+SPECK_FRAC = 2e-5
+# Straight ink with this share of the image's shorter side on one line is a ruled or squared paper line ...
+RULED_FRAC = 0.5
+# ... within this many degrees of the image's axes (a photo is rarely turned more), in families of this many.
+RULED_TILT = 12.0
+RULED_FAMILY = 3
+# ... with ink along at least this share of its length across the image.
+RULED_COVER = 0.7
+
+
+def snap_edge(dark: np.ndarray, mask: np.ndarray, reach: int = 2) -> np.ndarray:
+    """Move the edge of (H, W) bool `mask` to where the ink covers half a pixel; (H, W) bool.
+
+    Within `reach` pixels of the edge, a pixel is kept when it is at least half way from the paper
+    just outside (a local mean of the darkest channel `dark` over clearly-outside pixels) to the ink
+    just inside (the darkest pixel within two pixels): the outer edge of the outline stroke, or of
+    an unoutlined fill, as a person would trace it. Works under lighting gradients and shadows,
+    because both levels are measured a few pixels away.
+    """
+    import cv2
+    import numpy as np
+
+    m8 = mask.astype(np.uint8)
+    k = np.ones((3, 3), np.uint8)
+    grown = cv2.dilate(m8, k, iterations=reach) > 0
+    core = cv2.erode(m8, k, iterations=reach) > 0
+    outside = (~cv2.dilate(m8, k, iterations=reach + 1).astype(bool)).astype(np.float32)
+    d = dark.astype(np.float32)
+    sigma = 2.0 + reach
+    wsum = cv2.GaussianBlur(outside, (0, 0), sigma)
+    paper = cv2.GaussianBlur(d * outside, (0, 0), sigma) / np.maximum(wsum, 1e-6)
+    inkl = cv2.erode(np.where(mask, d, 255.0).astype(np.float32), np.ones((5, 5), np.uint8))
+    half = (paper - d) >= HALF_COVERAGE * (paper - inkl)
+    # Where no outside paper is near (deep inside, or a crowded edge) the mask stays as it is.
+    known = wsum > 0.02
+    return core | (grown & np.where(known, half & (paper - inkl > 4), mask))
+
+
+def drop_specks(ink: np.ndarray, min_area: int) -> np.ndarray:
+    """Remove 8-connected components of (H, W) bool `ink` smaller than `min_area` pixels."""
+    import cv2
+    import numpy as np
+
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(ink.astype(np.uint8), connectivity=8)
+    keep = np.zeros(n, bool)
+    keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= min_area
+    return keep[lab]
+
+
+def ruled_lines(ink: np.ndarray) -> np.ndarray:
+    """Find the straight lines of (H, W) bool `ink` that run across most of the sheet (ruled or squared
+    paper, a margin); returns their (H, W) bool footprint, less where drawn ink crosses them.
+
+    A homography keeps lines straight, so a full-image Hough transform finds them even on a photo
+    taken at a slant; a character's straight stroke is rarely that long, and never one of a family
+    of parallels.
+    """
+    import cv2
+    import numpy as np
+
+    h, w = ink.shape
+    votes = int(RULED_FRAC * min(h, w))
+    lines = cv2.HoughLines(ink.astype(np.uint8), 1, np.pi / 720, votes)
+    out = np.zeros((h, w), np.uint8)
+    if lines is None:
+        return out > 0
+    rho, theta = lines[:, 0, 0], lines[:, 0, 1]
+    tilt = np.degrees(np.minimum(theta % (np.pi / 2), np.pi / 2 - theta % (np.pi / 2)))
+    ok = tilt <= RULED_TILT
+    deg = np.degrees(theta)
+    far = max(h, w) * 2
+    for i in np.flatnonzero(ok):
+        # A sheet's lines come in families of parallels; a character's long straight stroke stands alone.
+        if (ok & (np.abs((deg - deg[i] + 90.0) % 180.0 - 90.0) <= 2.0)).sum() < RULED_FAMILY:
+            continue
+        c, s_ = np.cos(theta[i]), np.sin(theta[i])
+        x0, y0 = c * rho[i], s_ * rho[i]
+        t = np.arange(-far, far, 1.0)
+        xs, ys = np.rint(x0 - t * s_).astype(int), np.rint(y0 + t * c).astype(int)
+        inside = (xs >= 0) & (xs < w) & (ys >= 0) & (ys < h)
+        if inside.sum() < votes:
+            continue
+        # Lines through a dense drawing collect votes too; a sheet's line has ink along most of its length.
+        near = cv2.dilate(ink.astype(np.uint8), np.ones((3, 3), np.uint8))
+        if near[ys[inside], xs[inside]].mean() < RULED_COVER:
+            continue
+        a = (int(round(x0 - far * s_)), int(round(y0 + far * c)))
+        b = (int(round(x0 + far * s_)), int(round(y0 - far * c)))
+        cv2.line(out, a, b, 1, 3)
+    line = (out > 0) & ink
+    # Where a drawn stroke or fill crosses the line, the ink on either side keeps the crossing.
+    rest = cv2.dilate((ink & ~line).astype(np.uint8), np.ones((3, 3), np.uint8), iterations=2) > 0
+    return line & ~rest
+
+
+def _skeleton_graph(skel: np.ndarray):
+    """Return the (N, 2) row, col of skeleton pixels and their sparse 8-neighbour step-length graph."""
+    import numpy as np
+    from scipy import sparse
+
+    rc = np.argwhere(skel)
+    index = -np.ones(skel.shape, np.int64)
+    index[rc[:, 0], rc[:, 1]] = np.arange(len(rc))
+    pad = np.pad(index, 1, constant_values=-1)
+    rows, cols, wts = [], [], []
+    for dr, dc in ((0, 1), (1, -1), (1, 0), (1, 1)):
+        nb = pad[1 + dr: 1 + dr + skel.shape[0], 1 + dc: 1 + dc + skel.shape[1]][rc[:, 0], rc[:, 1]]
+        ok = nb >= 0
+        rows.append(np.flatnonzero(ok))
+        cols.append(nb[ok])
+        wts.append(np.full(ok.sum(), np.hypot(dr, dc)))
+    r, c, wt = np.concatenate(rows), np.concatenate(cols), np.concatenate(wts)
+    g = sparse.coo_matrix((np.concatenate([wt, wt]), (np.concatenate([r, c]), np.concatenate([c, r]))),
+                          shape=(len(rc),) * 2).tocsr()
+    return rc, g
+
+
+def bridge_gaps(ink: np.ndarray, reach: float) -> np.ndarray:
+    """Draw the pen-lift gaps of (H, W) bool `ink` shut; returns the (H, W) bool bridges.
+
+    From each stroke end, a bridge goes to the nearest ink within `reach` pixels that lies ahead of
+    the stroke (within 70 degrees of its direction) and is not the same stroke close by (further than
+    three reaches along the skeleton), so single strokes (antennae, stick limbs) stay open and only
+    gaps where the pen lifted are closed.
+    """
+    import cv2
+    import numpy as np
+    from scipy import ndimage as ndi
+    from scipy.sparse.csgraph import dijkstra
+    from skimage.morphology import skeletonize
+
+    out = np.zeros(ink.shape, np.uint8)
+    skel = skeletonize(ink)
+    if reach < 2 or skel.sum() < 3:
+        return out > 0
+    rc, g = _skeleton_graph(skel)
+    ends = np.flatnonzero(np.diff(g.indptr) == 1)
+    if len(ends) == 0 or len(ends) > 4000:
+        return out > 0
+    width = ndi.distance_transform_edt(ink)
+    along = dijkstra(g, indices=ends, limit=3 * reach)
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(rc)
+    for k, e in enumerate(ends):
+        near = np.array(tree.query_ball_point(rc[e], reach), np.int64)
+        far = near[~np.isfinite(along[k, near])]
+        if len(far) == 0:
+            continue
+        back = np.flatnonzero((along[k] >= 3) & (along[k] <= 8))
+        if len(back) == 0:
+            continue
+        heading = rc[e] - rc[back].mean(0)
+        to = rc[far] - rc[e]
+        dist = np.linalg.norm(to, axis=1)
+        cos = to @ heading / np.maximum(dist * np.linalg.norm(heading), 1e-9)
+        ok = cos > np.cos(np.radians(70))
+        if not ok.any():
+            continue
+        j = far[ok][np.argmin(dist[ok])]
+        thick = max(2, int(round(2 * width[tuple(rc[e])])))
+        cv2.line(out, (int(rc[e, 1]), int(rc[e, 0])), (int(rc[j, 1]), int(rc[j, 0])), 1, thick)
+    return out > 0
