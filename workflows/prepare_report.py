@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Any
 
 from store import Store
+from tasks.evaluation.eval_prepare import SEG_METHODS as SEG
 
 
 def prepare(store: Store, executor, on_event, *, seeds: str, sheet: Path | None = None) -> dict[str, Any]:
@@ -14,39 +15,57 @@ def prepare(store: Store, executor, on_event, *, seeds: str, sheet: Path | None 
 
     done = _run(store, executor, on_event, "workflows.prepare_eval", {"seeds": seeds}, None)
     doc: dict[str, Any] = {"seeds": seeds, "synthetic": None, "real": {}}
+    pictures: dict[str, bytes] = {}
     for o in done.values():
         if o.node.task == "eval_prepare" and o.outputs:
             doc["synthetic"] = _read_json(store, o, "metrics.json")
-            if sheet is not None:
-                sheet.parent.mkdir(parents=True, exist_ok=True)
-                sheet.write_bytes(store.objects.read_bytes(o.outputs["entries"]["sheet.png"]["digest"]))
+            pictures[""] = store.objects.read_bytes(o.outputs["entries"]["sheet.png"]["digest"])
         elif o.node.task == "score_prepare" and o.outputs:
             doc["real"][o.node.target] = _read_json(store, o, "score.json")
+            pictures[o.node.target] = store.objects.read_bytes(o.outputs["entries"]["picture.png"]["digest"])
     doc["real"] = dict(sorted(doc["real"].items()))
+    if sheet is not None:
+        write_sheet(sheet, pictures)
     return doc
 
 
+def write_sheet(path: Path, pictures: dict[str, bytes]) -> None:
+    """Write the synthetic contact sheet with a last row of the real drawings' pictures under it."""
+    import cv2
+    import numpy as np
+
+    from tasks.evaluation.eval_prepare import contact_sheet
+
+    decode = lambda b: cv2.imdecode(np.frombuffer(b, np.uint8), cv2.IMREAD_COLOR)  # noqa: E731 (BGR is fine)
+    syn = decode(pictures.pop(""))
+    real = contact_sheet([(name, decode(b)[:, :, ::-1]) for name, b in sorted(pictures.items())])[:, :, ::-1]
+    real = np.pad(real, ((8, 0), (0, max(0, syn.shape[1] - real.shape[1])), (0, 0)), constant_values=255)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(path), np.concatenate([syn, real[:, : syn.shape[1]]], 0))
+
+
 def _line(label: str, r: dict[str, Any], iou: str) -> str:
-    return (f"{label:<13}" + "".join(f"{r[f'{m}{iou}']:>8.4f}{100 * r[f'{m}_ring']:>7.1f}%" for m in ("flood", "ink"))
+    return (f"{label:<13}" + "".join(f"{r[f'{m}{iou}']:>8.4f}{100 * r[f'{m}_ring']:>7.1f}%" for m in SEG)
             + "".join(f"{r[f'{j}_pck']:>8.3f}{r[f'{j}_px']:>7.1f}" for j in ("skeleton", "net")))
 
 
 def prepare_table(doc: dict[str, Any]) -> str:
     """Format `spinup eval prepare` as two plain-text tables: synthetic per kind, then real drawings."""
-    head = (f"{'':<13}{'old IoU':>8}{'ring':>8}{'new IoU':>8}{'ring':>8}"
+    head = (f"{'':<13}{'old IoU':>8}{'ring':>8}{'ink IoU':>8}{'ring':>8}{'net IoU':>8}{'ring':>8}"
             f"{'heur PCK':>8}{'px':>7}{'net PCK':>8}{'px':>7}")
     syn = doc["synthetic"]
     lines = [f"held-out synthetic photos (seeds {doc['seeds']}, n={syn['all']['count']}): median IoU, "
              "mean paper share of the mask's outer 2-px ring, mean PCK@0.1, mean joint error (px at 512)",
-             "old = seg_method 'flood' (before issue 11), new = 'ink'; heur = skeleton heuristic, net = keypoint model",
+             "old = seg_method 'flood' (before issue 11), ink = classical now, net = learned; joints on the "
+             "'ink' mask: heur = skeleton heuristic, net = keypoint model",
              head]
     lines += [_line(k, r, "_iou_median") for k, r in syn["kinds"].items()]
-    lines += [_line("all", syn["all"], "_iou_median"), f"{'worst kind':<13}{min(r['flood_iou_median'] for r in syn['kinds'].values()):>8.4f}"
-              f"{'':>8}{min(r['ink_iou_median'] for r in syn['kinds'].values()):>8.4f}", "",
+    worst = "".join(f"{min(r[f'{m}_iou_median'] for r in syn['kinds'].values()):>8.4f}{'':>8}" for m in SEG)
+    lines += [_line("all", syn["all"], "_iou_median"), f"{'worst kind':<13}{worst}", "",
               "real drawings (examples/characters; never trained or tuned on): IoU against the given mask "
               "(and against it snapped to the ink's edge), paper share of the ring",
-              head + f"{'tight old':>10}{'new':>7}{'given ring':>11}"]
+              head + "".join(f"{'tight ' + m:>11}" for m in SEG) + f"{'given ring':>11}"]
     for name, r in doc["real"].items():
-        lines.append(_line(name, r, "_iou") + f"{r['flood_iou_tight']:>10.4f}{r['ink_iou_tight']:>7.4f}"
-                     f"{100 * r['truth_ring']:>10.1f}%")
+        lines.append(_line(name, r, "_iou") + "".join(f"{r[f'{m}_iou_tight']:>11.4f}" for m in SEG)
+                     + f"{100 * r['truth_ring']:>10.1f}%")
     return "\n".join(lines)

@@ -20,7 +20,7 @@ from spinup.task import Field, Params, TaskContext, task
 if TYPE_CHECKING:
     import numpy as np
 
-SEG_METHODS = ("flood", "ink")
+SEG_METHODS = ("flood", "ink", "net")
 JOINT_METHODS = ("skeleton", "net")
 
 

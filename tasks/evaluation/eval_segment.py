@@ -2,7 +2,9 @@
 tasks.image.segment.segment, on held-out synthetic photos (per kind) and on real drawings.
 
 `segment_case` turns a real drawing and its given mask into a case directory; `eval_segment` runs
-both methods on every held-out synth_photos seed and every case. Scores are computed with the
+both methods on every held-out synth_photos seed and every case, and scores "auto"
+(tasks.image.segment_net.choose: the network's mask only where the two disagree and the classical
+one's area shows it flooded or lost the character, else the classical one). Scores are computed with the
 photo shrunk to the classical working size (long side <= 1000, as tasks.evaluation.eval_prepare):
 IoU with the true mask, and the paper share of the mask's outer 2-px ring (tasks.evaluation.
 prepare_scores; on synthetic photos the paper is everything outside the true mask, on real ones
@@ -23,7 +25,7 @@ from spinup.task import Field, Params, TaskContext, task
 if TYPE_CHECKING:
     import numpy as np
 
-METHODS = ("net", "classical")
+METHODS = ("net", "classical", "auto")
 
 
 class SegmentCaseParams(Params):
@@ -55,29 +57,38 @@ class EvalSegmentParams(Params):
     """Settings of the evaluation."""
 
     flip: bool = Field(True, description="average the network's probability with the mirrored photo's, flag")
+    agree: float = Field(0.6, ge=0, le=1, description="auto keeps the classical mask when it overlaps the "
+                         "network's at least this much (or its area is close), IoU")
     thumb: int = Field(220, ge=64, le=512, description="side of one contact-sheet picture, pixels")
     sheet_per_kind: int = Field(2, ge=0, le=20, description="held-out photos per kind on the contact sheet, count")
 
 
-def score_photo(rgb: np.ndarray, truth: np.ndarray, paper: np.ndarray | None, weights: Path, flip: bool
-                ) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    """Score both methods on one (H, W, 3) photo with its (H, W) bool true mask; `paper`: (H, W) bool
-    known paper (None: measured from the photo around `truth`). Returns the row and the working-size masks."""
+def score_photo(rgb: np.ndarray, truth: np.ndarray, paper: np.ndarray | None, weights: Path, flip: bool,
+                agree: float) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """Score the methods (net, classical, and auto: tasks.image.segment_net.choose with `agree`) on one
+    (H, W, 3) photo with its (H, W) bool true mask; `paper`: (H, W) bool known paper (None: measured from
+    the photo around `truth`). Returns the row and the working-size masks."""
     from tasks.common.raster import resize_mask
     from tasks.evaluation.prepare_scores import iou, paper_pixels, paper_ring_share
     from tasks.image.ink import snap_edge
     from tasks.image.segment import segment, shrink
-    from tasks.image.segment_net import WORK_SIZE, segment_net
+    from tasks.image.segment_net import WORK_SIZE, choose, segment_net
 
     small = shrink(rgb, WORK_SIZE)
     ts = resize_mask(truth, small.shape[:2])
     paper_s = paper_pixels(small, ts) if paper is None else resize_mask(paper, small.shape[:2])
     row: dict[str, Any] = {}
     masks = {"truth": ts}
+    segs = {}
     for m in METHODS:
         t0 = time.perf_counter()
-        seg = segment_net(rgb, weights, flip) if m == "net" else segment(rgb)
-        row[f"{m}_seconds"] = round(time.perf_counter() - t0, 4)
+        if m == "auto":
+            seg, row["auto_choice"] = choose(segs["classical"], segs["net"], agree)
+        else:
+            seg = segment_net(rgb, weights, flip) if m == "net" else segment(rgb)
+        segs[m] = seg
+        row[f"{m}_seconds"] = round(time.perf_counter() - t0 + (row["net_seconds"] + row["classical_seconds"]
+                                                                 if m == "auto" else 0.0), 4)
         row[f"{m}_characters"] = seg.characters
         ms = resize_mask(seg.mask, small.shape[:2])
         masks[m] = ms
@@ -93,7 +104,8 @@ def score_photo(rgb: np.ndarray, truth: np.ndarray, paper: np.ndarray | None, we
 
 
 def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
-    """Median and worst IoU, median and worst ring paper share, mean seconds, per method."""
+    """Median and worst IoU, median and worst ring paper share, mean seconds, per method; how often auto
+    picked the network."""
     import numpy as np
 
     out: dict[str, Any] = {"n": len(rows)}
@@ -105,6 +117,7 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
                   "ring_worst": round(float(rings.max()), 4),
                   "seconds_mean": round(float(np.mean([r[f"{m}_seconds"] for r in rows])), 4),
                   "characters_wrong": int(sum(r[f"{m}_characters"] != r.get("characters", 1) for r in rows))}
+    out["auto_net_share"] = round(float(np.mean([r["auto_choice"] == "net" for r in rows])), 4)
     return out
 
 
@@ -148,7 +161,7 @@ def eval_segment(ctx: TaskContext, params: EvalSegmentParams, data: Path, weight
         truth = read_gray(d / "mask.png", f"{d}/mask.png") > 127
         meta = json.loads((d / "meta.json").read_text()) if (d / "meta.json").is_file() else {}
         kind = json.loads((d / "joints.json").read_text()).get("kind", "photo")
-        row, masks = score_photo(rgb, truth, ~truth, Path(weights), params.flip)
+        row, masks = score_photo(rgb, truth, ~truth, Path(weights), params.flip, params.agree)
         rows.append({"seed": d.name, "kind": kind, "characters": int(meta.get("characters", 1)), **row})
         if shown.get(kind, 0) < params.sheet_per_kind:
             shown[kind] = shown.get(kind, 0) + 1
@@ -162,7 +175,7 @@ def eval_segment(ctx: TaskContext, params: EvalSegmentParams, data: Path, weight
             name = json.loads((c / "case.json").read_text())["name"]
             rgb, _ = read_rgba(c / "photo.png", f"{c}/photo.png")
             given = read_gray(c / "mask.png", f"{c}/mask.png") > 127
-            row, masks = score_photo(rgb, given, None, Path(weights), params.flip)
+            row, masks = score_photo(rgb, given, None, Path(weights), params.flip, params.agree)
             real_rows.append({"name": name, "size": [rgb.shape[1], rgb.shape[0]], **row})
             sheet.append(thumbnail(masks, name, params.thumb))
     doc = {"heldout": {"n": len(rows), "kinds": per_kind, "all": summarise(rows) if rows else None},

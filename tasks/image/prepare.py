@@ -34,6 +34,11 @@ if TYPE_CHECKING:
     import numpy as np
 
 
+# An automatic mask smaller than this share of the photo is specks; larger than the other, not a drawing.
+MIN_CHARACTER_SHARE = 0.0005
+MAX_CHARACTER_SHARE = 0.9
+
+
 class PrepareParams(Params):
     """Crop and segmentation settings; the seg_* defaults give IoU >= 0.994 on examples/characters."""
 
@@ -50,9 +55,10 @@ class PrepareParams(Params):
     seg_offset: float = Field(
         8.0, ge=0.0, le=128.0, description="how much darker than its surroundings ink is, 8-bit levels (darkest channel)"
     )
-    seg_method: Literal["ink", "flood"] = Field(
-        "ink", description="automatic segmentation: 'ink' (edge at the outline's outer edge, pen-lift gaps closed) "
-        "or 'flood' (the recipe before issue 11: closed and dilated ink, about 2 px wide); see tasks.image.segment")
+    seg_method: Literal["ink", "net", "flood"] = Field(
+        "ink", description="automatic segmentation: 'ink' (classical; edge at the outline's outer edge, pen-lift "
+        "gaps closed), 'net' (the learned net of tasks.image.segment_net, edge snapped the same way) or 'flood' "
+        "(the recipe before issue 11: closed and dilated ink, about 2 px wide); choice, docs/prepare.md")
     seg_gap: float = Field(
         0.03, ge=0.0, le=0.2, description="widest pen-lift gap drawn shut ('ink'), fraction of the character's size")
     seg_holes: bool = Field(False, description="keep paper-coloured holes of a coloured drawing (between an arm "
@@ -89,9 +95,27 @@ def choose_mask(
     p = params
     if p.seg_method == "flood":
         seg = segment_flood(rgb, p.seg_work_size, p.seg_block, p.seg_offset)
+    elif p.seg_method == "net":
+        from tasks.image.segment_net import segment_net
+
+        seg = segment_net(rgb)
     else:
         seg = segment(rgb, p.seg_work_size, p.seg_block, p.seg_offset, gap=p.seg_gap, holes=p.seg_holes)
     return seg.mask, "segmentation", seg.characters
+
+
+def check_segmentation(fg: np.ndarray) -> None:
+    """Refuse an automatic (H, W) bool mask that shows no character: specks only, most of the photo,
+    or a region touching all four borders (the drawing is not on paper, or the paper is cut off)."""
+    h, w = fg.shape
+    share = float(fg.mean())
+    if fg.any() and (share < MIN_CHARACTER_SHARE):
+        raise InputError(f"drawing: automatic segmentation found only specks ({100 * share:.3f} % of the "
+                         f"{w}x{h} photo); expected a drawing on the paper, or pass a mask")
+    if share > MAX_CHARACTER_SHARE or (fg[0].any() and fg[-1].any() and fg[:, 0].any() and fg[:, -1].any()):
+        raise InputError(f"drawing: automatic segmentation found a region covering {100 * share:.0f} % of the "
+                         f"{w}x{h} photo and touching its borders; expected a drawing with paper around it "
+                         "(photograph the whole sheet), or pass a mask")
 
 
 def crop_box(mask: np.ndarray, joints: np.ndarray | None) -> tuple[int, int, int, int]:
@@ -182,6 +206,8 @@ def prepare(
         tree = read_tree(joints, (w, h), "joints")
         xy = tree_array(tree)
     fg, source, seen = choose_mask(rgb, alpha, given, params)
+    if source == "segmentation":
+        check_segmentation(fg)
     if seen > 1:
         ctx.warn(f"drawing: segmentation saw {seen} characters on the sheet; kept the largest "
                  "(crop the photo or pass a mask to choose another)")

@@ -1,22 +1,20 @@
-"""A small U-Net that segments the character in a photo of a drawing (issue 11), the learned
-alternative to the classical tasks.image.segment.
+"""Segment the character in a photo of a drawing with a small U-Net (issue 11): the learned
+alternative to the classical tasks.image.segment (measured in docs/prepare.md, "Segmentation:
+learned net": it wins on faint pencil drawings only, so the classical path stays the default).
 
-Input: the photo shrunk so that its long side is `size` pixels (area averaging), padded by edge
-replication to a multiple of 16; four channels: RGB divided by the paper's white (each channel's
-90th percentile) and scaled to [-1, 1], plus a flat-fielded darkness (1 - darkest channel / its
-local background, the background being a wide max-then-blur filter), which makes faint pencil and
-shadowed paper look alike to the network. A five-stage encoder (stride 16 at the bottom, with
-dilated convolutions there, so the receptive field covers the whole sheet and an outline's
-inside can be told from the paper around it) and a decoder with skips back to the input size give
-one logit map: the character's foreground (its silhouette and all its ink, paper holes between
-limbs and body left out, as synth_photos' masks have it).
+The network and its input live in tasks.image.segment_unet: the photo shrunk to a long side of
+`size` (256) px, RGB over the paper's white plus a flat-fielded darkness channel, a U-Net folded
+2x2 into channels with dilated convolutions at stride 16, one foreground logit per input pixel
+(the character's silhouette and all its ink, paper holes between limbs and body left out, as
+synth_photos' masks have it).
 
-`segment_net` turns that into a mask the way the classical path does: the probability is
-upsampled to the classical working size (long side <= WORK_SIZE, tasks.image.segment.shrink),
-thresholded, the character kept with tasks.image.segment.pick_component (which also counts the
-characters), holes smaller than HOLE_FILL of the mask filled (the network keeps the large paper
-holes out on its own), and the edge moved to the outer edge of the outline stroke with
-tasks.image.ink.snap_edge (the network's edge at `size` px is a few working pixels coarse).
+`segment_net` turns the probability into a mask the way the classical path works: upsampled to
+the classical working size (long side <= WORK_SIZE, tasks.image.segment.shrink), thresholded with
+hysteresis (THRESHOLD, LOW_THRESHOLD), the character kept with tasks.image.segment.pick_component
+(which also counts the characters), holes filled when tiny (HOLE_FILL) or when the network leaned
+towards foreground there (HOLE_PROB; other paper holes it leaves out itself), and the edge moved to
+the outer edge of the outline stroke with tasks.image.ink.snap_edge (SNAP_REACH; the network's edge
+at 256 px is a few working pixels coarse). `segment_auto` runs both methods and keeps one (`choose`).
 
 Weights files are {"format": FORMAT, "config": {...}, "state_dict": {...}} as train_segment writes
 them; the shipped ones are tasks/weights/segment_net.pt, pinned by SHIPPED_XXH3. torch, numpy and
@@ -27,130 +25,39 @@ from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from tasks.image.segment_unet import (FORMAT, build, n_parameters, net_size, pad16,  # noqa: F401  (re-exported)
+                                      probability, to_input)
 
 if TYPE_CHECKING:
     import numpy as np
 
     from tasks.image.segment import Segmentation
 
-FORMAT = "spinup segmentation unet v1"
 _EXPECTED = f"expected a weights.pt written by train_segment (format {FORMAT!r})"
 SHIPPED = Path(__file__).resolve().parents[1] / "weights" / "segment_net.pt"
 # xxh3-128 of the shipped weights: a task's cache key covers this module's source, so a retrained
 # tasks/weights/segment_net.pt must come with its new digest here (make weights-segment writes it).
-SHIPPED_XXH3 = "unset"
+SHIPPED_XXH3 = "26f8eb48585e5c458fc8df7af8c3aaaa"
 # The classical path's working size (tasks.image.segment.segment's default): masks are made there.
 WORK_SIZE = 1000
-# Foreground probability at or above which a working-size pixel is in the mask, 0..1.
+# Foreground probability at or above which a working-size pixel is in the mask, 0..1 ...
 THRESHOLD = 0.5
-# Holes of the kept component smaller than this share of its area are filled (noise, not paper holes).
+# ... and, in a region connected to such pixels, this lower one (hysteresis: thin faint limbs, whose
+# probability at the network's size is smeared below THRESHOLD, stay attached), 0..1.
+LOW_THRESHOLD = 0.3
+# Holes of the kept component smaller than this share of its area are filled (noise, not paper) ...
 HOLE_FILL = 0.002
+# ... and so are holes where the network's mean probability is at least this (an outline's inside it
+# was unsure of; the paper between an arm and the body it puts near 0), 0..1.
+HOLE_PROB = 0.2
+# segment_auto keeps the classical mask when it overlaps the network's at least this much, IoU 0..1 ...
+AGREE_IOU = 0.6
+# ... or when the classical mask's area is within this range of the network's, ratio.
+AGREE_AREA = (0.6, 1.6)
 # snap_edge's reach at the working size, pixels.
 SNAP_REACH = 2
-# Paper white: this percentile of each channel (of the image shrunk to the network's size), levels.
-WHITE_PERCENTILE = 90.0
-# Side of the max filter that estimates the paper's local brightness, fraction of the long side.
-BACKGROUND_FRAC = 0.06
-
-
-def build(size: int = 256, width: int = 16):
-    """Build the U-Net (torch nn.Module) for inputs whose long side is `size` (any multiple of 16 works)."""
-    import torch
-    from torch import nn
-    from torch.nn import functional as F
-
-    if size % 16:
-        raise ValueError(f"expected size a multiple of 16, saw size={size}")
-
-    def block(cin: int, cout: int, s: int = 1, d: int = 1) -> nn.Sequential:
-        return nn.Sequential(nn.Conv2d(cin, cout, 3, s, d, dilation=d, bias=False), nn.BatchNorm2d(cout),
-                             nn.ReLU(inplace=True))
-
-    w = width
-
-    class SegmentNet(nn.Module):
-        def __init__(self) -> None:
-            super().__init__()
-            self.config = {"size": size, "width": width}
-            # The input is folded 2x2 into channels (pixel unshuffle): the network runs at half the input
-            # size and its head unfolds four logits per cell back to the input size.
-            self.enc1 = nn.Sequential(block(16, w), block(w, w))  # /2
-            self.enc2 = nn.Sequential(block(w, 2 * w, 2), block(2 * w, 2 * w))  # /4
-            self.enc3 = nn.Sequential(block(2 * w, 4 * w, 2), block(4 * w, 4 * w))  # /8
-            self.enc4 = nn.Sequential(block(4 * w, 6 * w, 2), block(6 * w, 6 * w, d=2), block(6 * w, 6 * w, d=4),
-                                      block(6 * w, 6 * w, d=2))  # /16
-            self.dec3 = nn.Sequential(block(10 * w, 4 * w))  # /8
-            self.dec2 = nn.Sequential(block(6 * w, 2 * w))  # /4
-            self.dec1 = nn.Sequential(block(3 * w, w), block(w, w))  # /2
-            self.head = nn.Conv2d(w, 4, 1)
-
-        def forward(self, x: torch.Tensor) -> torch.Tensor:
-            e1 = self.enc1(F.pixel_unshuffle(x, 2))
-            e2 = self.enc2(e1)
-            e3 = self.enc3(e2)
-            e4 = self.enc4(e3)
-
-            def up(a: torch.Tensor, skip: torch.Tensor) -> torch.Tensor:
-                return torch.cat([F.interpolate(a, size=skip.shape[2:], mode="bilinear", align_corners=False),
-                                  skip], 1)
-
-            y = self.dec3(up(e4, e3))
-            y = self.dec2(up(y, e2))
-            y = self.dec1(up(y, e1))
-            return F.pixel_shuffle(self.head(y), 2)
-
-    return SegmentNet()
-
-
-def n_parameters(model) -> int:
-    """Number of trainable parameters."""
-    return int(sum(p.numel() for p in model.parameters()))
-
-
-def net_size(shape: tuple[int, int], size: int) -> tuple[int, int]:
-    """(h, w) of an (H, W) image shrunk so that its long side is `size` pixels."""
-    h, w = shape
-    s = size / max(h, w)
-    return max(1, round(h * s)), max(1, round(w * s))
-
-
-def features(small: np.ndarray) -> np.ndarray:
-    """The (4, h, w) float32 network input of an (h, w, 3) uint8 image already at the network's size."""
-    import cv2
-    import numpy as np
-
-    img = small.astype(np.float32)
-    step = max(1, int(np.sqrt(img.shape[0] * img.shape[1] / 20000)))  # a subsample is enough
-    white = np.maximum(np.percentile(img[::step, ::step].reshape(-1, 3), WHITE_PERCENTILE, axis=0), 16.0)
-    rgb = np.clip(img / white, 0.0, 1.2) * 2.0 - 1.0
-    dark = img.min(axis=2)
-    k = max(3, int(round(BACKGROUND_FRAC * max(dark.shape))) | 1)
-    bg = cv2.dilate(dark, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
-    bg = cv2.GaussianBlur(bg, (0, 0), k / 2.0)
-    ink = np.clip(1.0 - dark / np.maximum(bg, 16.0), 0.0, 1.0) * 4.0 - 1.0
-    return np.concatenate([rgb.transpose(2, 0, 1), ink[None]], 0).astype(np.float32)
-
-
-def pad16(x: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:
-    """Pad a (C, h, w) array by edge replication at the bottom and right to multiples of 16."""
-    import numpy as np
-
-    h, w = x.shape[1:]
-    H, W = -(-h // 16) * 16, -(-w // 16) * 16
-    return np.pad(x, ((0, 0), (0, H - h), (0, W - w)), mode="edge"), (h, w)
-
-
-def to_input(rgb: np.ndarray, size: int) -> tuple[np.ndarray, tuple[int, int]]:
-    """Shrink (or enlarge) an (H, W, 3) uint8 photo to long side `size`: the padded (4, H16, W16) float32
-    input and the (h, w) of the unpadded part."""
-    import cv2
-    import numpy as np
-
-    h, w = net_size(rgb.shape[:2], size)
-    interp = cv2.INTER_AREA if max(rgb.shape[:2]) > size else cv2.INTER_LINEAR
-    small = cv2.resize(np.ascontiguousarray(rgb), (w, h), interpolation=interp)
-    return pad16(features(small))
 
 
 def load_model(path: Path):
@@ -166,21 +73,6 @@ def _cached_model(path: str, mtime_ns: int, size_bytes: int):
     return load_model(Path(path))
 
 
-def probability(model, rgb: np.ndarray, flip: bool = True) -> np.ndarray:
-    """The (h, w) float32 foreground probability of an (H, W, 3) uint8 photo at the network's size (long side
-    model.config["size"]); with `flip`, averaged with the mirror image's."""
-    import torch
-
-    x, (h, w) = to_input(rgb, model.config["size"])
-    with torch.inference_mode():
-        t = torch.from_numpy(x[None])
-        logit = model(t)
-        if flip:
-            logit = 0.5 * (logit + torch.flip(model(torch.flip(t, dims=[3])), dims=[3]))
-        p = torch.sigmoid(logit.float())[0, 0, :h, :w]
-    return p.numpy()
-
-
 def resolve_weights(weights: Path | str | None):
     """The model of a weights file or train_segment output directory (None: the shipped, checked weights)."""
     p = shipped_weights() if weights is None else Path(weights)
@@ -191,7 +83,8 @@ def resolve_weights(weights: Path | str | None):
 
 
 def mask_from_probability(small: np.ndarray, prob: np.ndarray, threshold: float = THRESHOLD,
-                          reach: int = SNAP_REACH) -> tuple[np.ndarray, int]:
+                          reach: int = SNAP_REACH, low: float = LOW_THRESHOLD, hole_prob: float = HOLE_PROB
+                          ) -> tuple[np.ndarray, int]:
     """Turn an (h, w) probability at the network's size into the (H, W) bool mask of the (H, W, 3) uint8
     working-size photo `small`, and the number of characters seen."""
     import cv2
@@ -202,7 +95,13 @@ def mask_from_probability(small: np.ndarray, prob: np.ndarray, threshold: float 
 
     H, W = small.shape[:2]
     up = cv2.resize(prob.astype(np.float32), (W, H), interpolation=cv2.INTER_LINEAR)
-    fg = up >= threshold
+    fg = up >= min(low, threshold)
+    if low < threshold:  # keep the low regions that hold a confident pixel
+        n, lab = cv2.connectedComponents(fg.astype(np.uint8), connectivity=8)
+        sure = np.zeros(n, bool)
+        sure[np.unique(lab[up >= threshold])] = True
+        sure[0] = False
+        fg = sure[lab]
     mask, count = pick_component(fg)
     if not mask.any():
         return mask, count
@@ -211,6 +110,9 @@ def mask_from_probability(small: np.ndarray, prob: np.ndarray, threshold: float 
     small_hole = np.zeros(n, bool)
     edge = np.unique(np.concatenate([lab[0], lab[-1], lab[:, 0], lab[:, -1]]))
     small_hole[1:] = stats[1:, cv2.CC_STAT_AREA] < HOLE_FILL * mask.sum()
+    if hole_prob <= 1.0:
+        mean = np.bincount(lab.ravel(), weights=up.ravel(), minlength=n) / np.maximum(stats[:, cv2.CC_STAT_AREA], 1)
+        small_hole |= mean >= hole_prob
     small_hole[edge] = False
     mask = mask | small_hole[lab]
     if reach > 0:
@@ -241,6 +143,25 @@ def segment_net(rgb: np.ndarray, weights: Path | None = None, flip: bool = True,
     return Segmentation(resize_mask(mask, rgb.shape[:2]), count)
 
 
+def choose(classical: Segmentation, net: Segmentation, agree: float = AGREE_IOU) -> tuple[Segmentation, str]:
+    """Pick between the classical and the network's segmentation of one photo: the network's only when
+    the two masks overlap by IoU < `agree` and the classical mask's area is outside AGREE_AREA times the
+    network's (the classical path's failures flood the paper or lose whole regions); else the
+    classical one, whose edge is the ink's own."""
+    union = int((classical.mask | net.mask).sum())
+    overlap = float((classical.mask & net.mask).sum() / union) if union else 1.0
+    ratio = float(classical.mask.sum()) / max(float(net.mask.sum()), 1.0)
+    lost_or_flooded = not (AGREE_AREA[0] <= ratio <= AGREE_AREA[1])
+    return (net, "net") if overlap < agree and lost_or_flooded else (classical, "classical")
+
+
+def segment_auto(rgb: np.ndarray, weights: Path | None = None, agree: float = AGREE_IOU) -> Segmentation:
+    """Segment an (H, W, 3) uint8 photo both ways and keep one (see `choose`)."""
+    from tasks.image.segment import segment
+
+    return choose(segment(rgb), segment_net(rgb, weights), agree)[0]
+
+
 def shipped_weights() -> Path:
     """The shipped weights file, checked against SHIPPED_XXH3 (so that cache keys follow the weights)."""
     import xxhash
@@ -267,8 +188,3 @@ def write_shipped_digest() -> str:
     text = re.sub(r'^SHIPPED_XXH3 = "[^"]*"$', f'SHIPPED_XXH3 = "{digest}"', src.read_text(), count=1, flags=re.M)
     src.write_text(text)
     return digest
-
-
-def describe(model) -> dict[str, Any]:
-    """Config and parameter count of a model, for metrics files."""
-    return {"config": dict(model.config), "parameters": n_parameters(model)}

@@ -6,8 +6,9 @@ size. Augmentation, all at the input size: mirror with left/right joints swapped
 and shift; the mask is eroded/dilated by a random sub-pixel amount with a noisy edge (at inference it
 comes from segmentation); colour gain/offset/contrast, channel shuffles, grey, blur and noise.
 Loss: cross-entropy of each joint's spatial softmax against a normalised Gaussian around the
-joint. AdamW with a warm-up and cosine decay; the checkpoint with the best held-out PCK@0.1 (then
-lowest mean error) is kept.
+joint. AdamW with a warm-up and cosine decay; the checkpoint with the lowest mean joint error on the
+validation characters is kept. "torso" is relabelled at the shoulders' midpoint
+(as_char_cfg_convention), AnimatedDrawings' convention.
 
 Samples are synth_photos seed directories (photo.png, mask.png, joints.json) or, as a stand-in,
 synth_bipeds ones (drawing.png, mask.png, meta.json "joints"/"2d"; their "neck" is at the base of
@@ -97,7 +98,17 @@ def read_keypoint_sample(sample: Path) -> tuple[np.ndarray, np.ndarray, np.ndarr
     if missing:
         raise InputError(f"data: {sample} lacks joints {', '.join(missing)}; expected all 16")
     mask = read_gray(sample / "mask.png", f"{sample}/mask.png") > 127
-    return rgb, mask, np.array([locs[n] for n in JOINT_NAMES], np.float64), kind
+    return rgb, mask, as_char_cfg_convention(np.array([locs[n] for n in JOINT_NAMES], np.float64)), kind
+
+
+def as_char_cfg_convention(xy: np.ndarray) -> np.ndarray:
+    """Move "torso" of (16, 2) joints to the shoulders' midpoint, where AnimatedDrawings' char_cfg files
+    put it (examples/characters: within 0.5 px; tasks.image.joint_estimate does the same); both
+    generators put it half-way between shoulders and hips. Returns a copy."""
+    out = xy.copy()
+    k = {n: i for i, n in enumerate(JOINT_NAMES)}
+    out[k["torso"]] = 0.5 * (xy[k["right_shoulder"]] + xy[k["left_shoulder"]])
+    return out
 
 
 def crop_like_prepare(rgb: np.ndarray, mask: np.ndarray, joints: np.ndarray, resolution: int = PREPARED,
@@ -329,7 +340,7 @@ def train_keypoints(ctx: TaskContext, params: TrainKeypointsParams, data: Path) 
                 sc = validate(model, val_a)
                 val_seconds += time.perf_counter() - t_val
                 point.update({f"val_{k}": v for k, v in sc.items()})
-                key = (sc["pck"], -sc["mean_px"])
+                key = (-sc["mean_px"],)
                 if best["key"] is None or key > best["key"]:
                     best.update(key=key, step=step + 1, state=half_state(model), scores=sc)
             curve.append(point)

@@ -1,4 +1,5 @@
-"""Train the segmentation U-Net (tasks.image.segment_net) on synthetic photos of drawings (issue 11).
+"""Train the segmentation U-Net (tasks.image.segment_unet; inference: tasks.image.segment_net) on synthetic
+photos of drawings (issue 11).
 
 Samples are synth_photos seed directories (photo.png, mask.png, joints.json with "kind"). Each is
 read once and shrunk to LOAD_SIDE; every step then makes a fresh view of it on a `canvas`² input:
@@ -21,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 from spinup.errors import InputError
 from spinup.task import Field, Params, TaskContext, task
-from tasks.image.segment_net import FORMAT
+from tasks.image.segment_unet import FORMAT
 
 if TYPE_CHECKING:
     import numpy as np
@@ -34,10 +35,10 @@ class TrainSegmentParams(Params):
     """Training settings; the run uses SPINUP_THREADS torch threads, else every CPU core (torch_threads())."""
 
     seed: int = Field(0, ge=0, description="seed of every random choice: init, split, augmentation, batches")
-    steps: int = Field(600, ge=1, description="optimiser steps, count")
+    steps: int = Field(700, ge=1, description="optimiser steps, count")
     batch: int = Field(8, ge=1, description="augmented views per step, count")
     size: int = Field(256, ge=64, le=LOAD_SIDE, description="long side of the photo at the network's input, pixels")
-    canvas: int = Field(256, ge=32, le=LOAD_SIDE, description="side of the square training input, pixels")
+    canvas: int = Field(192, ge=32, le=LOAD_SIDE, description="side of the square training input, pixels")
     width: int = Field(16, ge=4, le=64, description="channels of the first U-Net stage (later ones up to 6x), count")
     samples: int = Field(0, ge=0, description="use at most this many training photos, first seeds first "
                          "(0: all), count")
@@ -56,9 +57,22 @@ class TrainSegmentParams(Params):
 
 def sample_dirs(data: Path) -> list[Path]:
     """Seed directories under `data`: a synth_photos output (index.json) or a folder of such outputs."""
-    from tasks.image.train_keypoints import sample_dirs as dirs
+    data = Path(data)
 
-    return [d for d in dirs(Path(data)) if (d / "photo.png").is_file()]
+    def seeds(d: Path) -> list[Path]:
+        if (d / "index.json").is_file():
+            doc = json.loads((d / "index.json").read_text())
+            if isinstance(doc.get("seeds"), list):
+                return [d / f"{int(s):06d}" for s in doc["seeds"]]
+        return sorted(p for p in d.iterdir() if p.is_dir() and p.name.isdigit() and (p / "photo.png").is_file())
+
+    own = seeds(data)
+    if own:
+        return own
+    out: list[Path] = []
+    for d in sorted((d for d in data.iterdir() if d.is_dir()), key=lambda d: (len(d.name), d.name)):
+        out += seeds(d)
+    return out
 
 
 def read_sample(sample: Path) -> tuple[np.ndarray, np.ndarray, str]:
@@ -171,7 +185,7 @@ def make_batch(arrays: dict[str, Any], idx: np.ndarray, params: TrainSegmentPara
     """Augment samples `idx`: inputs (n, 4, c, c) float32 and targets (n, 1, c, c) float32."""
     import numpy as np
 
-    from tasks.image.segment_net import features
+    from tasks.image.segment_unet import features
 
     xs, ts = [], []
     for i in idx:
@@ -198,7 +212,7 @@ def validate(model, arrays: dict[str, Any], size: int) -> dict[str, float]:
     import cv2
     import numpy as np
 
-    from tasks.image.segment_net import probability
+    from tasks.image.segment_unet import probability
 
     model.eval()
     ious = []
@@ -228,7 +242,7 @@ def train(params: TrainSegmentParams, samples: list[Path], out: Path, progress=N
     import torch
 
     from tasks.common.torch_model import torch_threads
-    from tasks.image.segment_net import build, n_parameters
+    from tasks.image.segment_unet import build, n_parameters
 
     t_start = time.perf_counter()
     if params.size % 16:

@@ -250,3 +250,23 @@ def test_low_confidence_ring() -> None:
     assert np.array_equal(same, img)
     assert (ring[32, 38] == (230, 0, 0)).all() or ring[32, 38, 0] > 150 > ring[32, 38, 1]
     assert (ring[32, 32] == 255).all()  # hollow
+
+
+@pytest.mark.parametrize("method", ["auto", "net"])
+def test_estimate_survives_odd_masks(method: str) -> None:
+    from tasks.image.keypoint_net import estimate
+    from tasks.image.keypoint_weights import SHIPPED
+
+    rng = np.random.default_rng(2)
+    masks = {"pixel": np.zeros((256, 256), bool), "full": np.ones((256, 256), bool),
+             "noise": rng.random((256, 256)) < 0.3}
+    masks["pixel"][100, 30] = True
+    for name, mask in masks.items():
+        drawing = np.where(mask[..., None], 40, 230).astype(np.uint8).repeat(3, 2)
+        xy, conf, used = estimate(drawing, mask, method, SHIPPED)
+        assert xy.shape == (16, 2) and np.isfinite(xy).all() and used in ("net", "skeleton"), name
+        assert ((conf >= 0) & (conf <= 1)).all()
+        xs, ys = np.rint(xy).astype(int).T
+        assert mask[ys, xs].all(), name
+    with pytest.raises(Exception, match="keypoint weights"):
+        estimate(masks["full"].astype(np.uint8)[..., None].repeat(3, 2), masks["full"], "net", None)

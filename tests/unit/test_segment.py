@@ -7,7 +7,9 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import pytest
 
+from spinup.errors import InputError
 from spinup.task import TaskContext
 from tasks.common.raster import write_png
 from tasks.evaluation.prepare_scores import iou, paper_ring_share
@@ -83,3 +85,28 @@ def test_several_characters_keep_the_largest_and_warn(tmp_path: Path) -> None:
     assert json.loads((out / "joints.json").read_text())["characters_seen"] == 2
     warn = [e for e in events if e["event"] == "warning"]
     assert len(warn) == 1 and "2 characters" in warn[0]["message"] and "largest" in warn[0]["message"]
+
+
+def run_prepare_on(tmp_path: Path, img: np.ndarray) -> None:
+    write_png(tmp_path / "photo.png", img)
+    (tmp_path / "out").mkdir(exist_ok=True)
+    prepare(TaskContext(out=tmp_path / "out"), PrepareParams(), drawing=tmp_path / "photo.png")
+
+
+@pytest.mark.parametrize("case", ["blank", "specks", "texture", "touching"])
+def test_photos_without_a_drawing_get_one_line_errors(tmp_path: Path, case: str) -> None:
+    img = sheet()
+    rng = np.random.default_rng(1)
+    if case == "specks":
+        for x, y in rng.integers(20, 460, (6, 2)):
+            cv2.circle(img, (int(x), int(y)), 1, INK, -1)
+    elif case == "texture":  # a photo of a patterned surface, not of a drawing
+        img = (rng.random((60, 80, 3)) * 255).astype(np.uint8).repeat(8, 0).repeat(8, 1)
+    elif case == "touching":  # the paper cut off: the character runs off every border
+        cv2.ellipse(img, (320, 240), (200, 150), 0, 0, 360, (200, 90, 60), -1)
+        cv2.line(img, (0, 240), (639, 240), (200, 90, 60), 30)
+        cv2.line(img, (320, 0), (320, 479), (200, 90, 60), 30)
+    with pytest.raises(InputError) as e:
+        run_prepare_on(tmp_path, img)
+    msg = str(e.value)
+    assert "\n" not in msg and msg.startswith("drawing: ") and "expected" in msg

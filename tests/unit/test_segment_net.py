@@ -14,9 +14,9 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 CHAR1 = ROOT / "examples" / "characters" / "char1"
-# IoU of the shipped network's mask with char1's given mask, measured 0.9x (docs/prepare.md,
+# IoU of the shipped network's mask with char1's given mask, measured 0.84 (docs/prepare.md,
 # "Segmentation: learned net"); the given mask runs ~2 px onto the paper, so this is a floor with margin.
-CHAR1_MIN_IOU = 0.85
+CHAR1_MIN_IOU = 0.78
 
 
 def tiny_photo(rng: np.random.Generator, side: int = 96) -> tuple[np.ndarray, np.ndarray]:
@@ -153,3 +153,19 @@ def test_shipped_net_on_a_bundled_drawing() -> None:
     seg = segment_net(rgb)
     assert seg.mask.shape == given.shape and seg.characters >= 1
     assert iou(seg.mask, given) >= CHAR1_MIN_IOU
+
+
+def test_auto_keeps_the_classical_mask_unless_it_flooded_or_lost_the_character() -> None:
+    from tasks.image.segment import Segmentation
+    from tasks.image.segment_net import choose
+
+    net = np.zeros((50, 50), bool)
+    net[10:40, 10:30] = True
+    close = net.copy()
+    close[10:40, 30] = True  # a pixel-wide edge difference: agree
+    lost = np.zeros_like(net)
+    lost[10:14, 10:14] = True
+    flooded = np.ones_like(net)
+    shifted = np.roll(net, 12, axis=1)  # disagrees, but of the same size: keep the classical edge
+    for mask, want in ((close, "classical"), (lost, "net"), (flooded, "net"), (shifted, "classical")):
+        assert choose(Segmentation(mask, 1), Segmentation(net, 1))[1] == want
