@@ -45,6 +45,7 @@ def score_case(rgb: np.ndarray, truth: np.ndarray, joints: np.ndarray, paper: np
     from tasks.evaluation.prepare_scores import iou, paper_pixels, paper_ring_share
     from tasks.image.ink import snap_edge
     from tasks.image.keypoint_net import estimate
+    from tasks.image.keypoint_weights import shipped_weights
     from tasks.image.prepare import PrepareParams, choose_mask, prepare_arrays
     from tasks.image.segment import shrink
 
@@ -75,7 +76,7 @@ def score_case(rgb: np.ndarray, truth: np.ndarray, joints: np.ndarray, paper: np
     gt = prep.crop.apply(joints)
     rows = np.flatnonzero(truth.any(axis=1))
     height = float(rows[-1] - rows[0] + 1) * prep.crop.scale
-    found = {"skeleton": prep.joints, "net": estimate(prep.drawing, prep.mask, "net")[0]}
+    found = {"skeleton": prep.joints, "net": estimate(prep.drawing, prep.mask, "net", shipped_weights())[0]}
     for j in JOINT_METHODS:
         row[f"{j}_pck"] = round(pck(found[j], gt, height), 5)
         row[f"{j}_px"] = round(mean_error(found[j], gt), 3)
@@ -142,11 +143,12 @@ def contact_sheet(pictures: list[tuple[str, np.ndarray]], columns: int = 6) -> n
 
 @task(params=EvalPrepareParams, inputs=("data",), outputs=("metrics.json", "sheet.png"),
       libraries=("numpy", "scipy", "scikit-image", "opencv-contrib-python-headless", "torch"))
-def eval_prepare(ctx: TaskContext, params: EvalPrepareParams, data: list[Path]) -> None:
+def eval_prepare(ctx: TaskContext, params: EvalPrepareParams, data: Path) -> None:
     """Score every held-out synthetic photo of `data` (synth_photos outputs); write metrics per kind."""
     from tasks.common.raster import write_png
+    from tasks.synth.samples import synth_samples
 
-    seeds = sorted(d for out in data for d in Path(out).iterdir() if d.is_dir())
+    seeds = synth_samples(data)
     rows, pics, shown = [], [], {}
     for d in ctx.progress(seeds, label="photos"):
         rgb, truth, joints, kind = read_sample(d)

@@ -47,7 +47,8 @@ def character_height(mask: np.ndarray) -> float:
 
 def summarise_joints(preds: list, gts: list, heights: list[float], names: tuple[str, ...] | None = None,
                      thr: float = 0.1) -> dict:
-    """Pool the scores of several characters: {"count", "pck", "mean_px", "max_px", "per_joint": {name: {pck, mean_px}}}.
+    """Pool the scores of several characters:
+    {"count", "pck", "mean_px", "max_px", "per_joint": {name: {"pck", "mean_px"}}}.
 
     `preds` and `gts` are lists of (J, 2) arrays, `heights` the characters' heights (pixels); `names`
     labels the J joints (default: their indices). PCK and mean error pool every joint of every character."""

@@ -14,7 +14,7 @@ from pathlib import Path
 from spinup.errors import SpinupError
 
 SHIPPED = Path(__file__).resolve().parents[1] / "weights" / "keypoints.pt"
-SHIPPED_XXH3 = "unset"
+SHIPPED_XXH3 = "85244c8eacf826f1888f1c77c8ffc6d9"
 
 
 def shipped_weights() -> Path | None:

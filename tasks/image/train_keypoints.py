@@ -132,10 +132,11 @@ def crop_like_prepare(rgb: np.ndarray, mask: np.ndarray, joints: np.ndarray, res
 
 def prepared_sample(rgb: np.ndarray, mask: np.ndarray, joints: np.ndarray) -> dict[str, Any]:
     """Crop a sample as prepare does (512², margin 0.05): drawing, mask, joints at 512, character height."""
-    from tasks.evaluation.joint_scores import character_height
+    import numpy as np
 
     drawing, small, xy = crop_like_prepare(rgb, mask, joints)
-    return {"drawing": drawing, "mask": small, "joints": xy, "height": character_height(small)}
+    rows = np.flatnonzero(small.any(1))  # the character's height, as tasks.evaluation.joint_scores measures it
+    return {"drawing": drawing, "mask": small, "joints": xy, "height": float(rows[-1] - rows[0] + 1)}
 
 
 def load_samples(samples: list[Path], size: int) -> dict[str, Any]:
@@ -259,13 +260,15 @@ def predict_batch(model, arrays: dict[str, Any], flip: bool = True) -> tuple[np.
 
 def validate(model, arrays: dict[str, Any]) -> dict[str, Any]:
     """PCK@0.1 and mean error (pixels at 512) of `model` on the validation arrays."""
-    from tasks.evaluation.joint_scores import summarise_joints
+    import numpy as np
 
     model.eval()
     xy, conf = predict_batch(model, arrays)
     model.train()
-    s = summarise_joints(list(xy), list(arrays["joints512"]), list(arrays["height"]), JOINT_NAMES)
-    return {"pck": s["pck"], "mean_px": s["mean_px"], "max_px": s["max_px"], "confidence": round(float(conf.mean()), 4)}
+    err = np.hypot(*(xy - arrays["joints512"]).transpose(2, 0, 1))  # (N, 16), pixels at 512
+    ok = err <= 0.1 * arrays["height"][:, None]  # PCK@0.1, as tasks.evaluation.joint_scores.pck
+    return {"pck": round(float(ok.mean()), 4), "mean_px": round(float(err.mean()), 3),
+            "max_px": round(float(err.max()), 3), "confidence": round(float(conf.mean()), 4)}
 
 
 def half_state(model) -> dict:

@@ -32,12 +32,15 @@ SEG_IOU_MIN = 0.99
 TIGHT_IOU_MIN = 0.94
 RING_MAX = 0.10
 PHOTO_IOU_MIN = 0.97
-# Estimated vs char_cfg joints at 512 px, measured with the defaults (pixels):
-#   mean per character 12.1, 16.1, 10.3, 13.0 (all 12.8); max 26.8, 43.7 (char2's hips: a skirt), 22.7, 30.6.
-# The estimator's constants were tuned on these same four characters, so these numbers flatter it.
-JOINT_MEAN_MAX = 18.0
-JOINT_ALL_MEAN_MAX = 14.0
+# Estimated vs char_cfg joints at 512 px (pixels), measured with the default joints_model "auto" (the
+# keypoint network, tasks/weights/keypoints.pt, never trained on these drawings):
+#   mean per character 7.0, 5.2, 10.2, 13.7 (all 9.0); max 14.1, 15.5, 31.8, 46.0 (char4's right hand).
+JOINT_MEAN_MAX = 16.0
+JOINT_ALL_MEAN_MAX = 11.0
 JOINT_ERR_MAX = 48.0
+# joints_model "skeleton" (the heuristic): mean 12.1, 16.1, 10.3, 13.0 (all 12.8); max 26.8, 43.7 (char2's
+# hips: a skirt), 22.7, 30.6. Its constants were tuned on these same four characters, so these flatter it.
+SKELETON_ALL_MEAN_MAX = 14.0
 
 
 def run_prepare(out: Path, params: PrepareParams | None = None, **inputs: Path) -> dict:
@@ -190,15 +193,16 @@ def test_estimated_joints_near_annotation(tmp_path: Path, char: Path) -> None:
     assert mask[ys, xs].all()
 
 
-def test_estimated_joints_overall_error() -> None:
+@pytest.mark.parametrize("model,limit", [("auto", JOINT_ALL_MEAN_MAX), ("skeleton", SKELETON_ALL_MEAN_MAX)])
+def test_estimated_joints_overall_error(model: str, limit: float) -> None:
     errs = []
     for char in CHARS:
         rgb, _ = read_rgba(char / "texture.png", "drawing")
         mask = read_mask(char / "mask.png", "mask")
         p = prepare_arrays(rgb, mask, cfg_joints(char), 512, 0.05)
-        q = prepare_arrays(rgb, mask, None, 512, 0.05)
+        q = prepare_arrays(rgb, mask, None, 512, 0.05, model)
         errs.append(np.hypot(*(p.joints - q.joints).T))
-    assert np.concatenate(errs).mean() <= JOINT_ALL_MEAN_MAX
+    assert np.concatenate(errs).mean() <= limit
 
 
 def _blobs() -> dict[str, np.ndarray]:
