@@ -65,21 +65,21 @@ weights: $(STAMP)
 	cat out/contour_training/eval/eval_contour/metrics.json
 
 # Reproduce the shipped keypoint-network weights (synth_photos -> train -> evaluate, all cached) and
-# record their digest in tasks/image/keypoint_net.py (prepare's cache key follows it).
+# pin their digest in tasks/common/shipped.py (prepare's cache key follows it).
 weights-keypoints: $(STAMP)
 	SPINUP_THREADS=$${SPINUP_THREADS:-1} $(SPINUP) make workflows/keypoint_training.toml -j $(JOBS)
 	$(SPINUP) export workflows/keypoint_training.toml out/keypoint_training train eval
 	cp out/keypoint_training/train/train_keypoints/weights.pt tasks/weights/keypoints.pt
-	$(PY) -c 'from tasks.image.keypoint_net import write_shipped_digest; write_shipped_digest()'
+	$(PY) -m tasks.common.shipped keypoints.pt
 	cat out/keypoint_training/eval/eval_keypoints/metrics.json | head -c 4000
 
 # Reproduce the shipped segmentation-network weights (synth_photos -> train -> evaluate, all cached; the
-# data chunks are the keypoint training's) and record their digest in tasks/image/segment_net.py.
+# data chunks are the keypoint training's) and pin their digest in tasks/common/shipped.py.
 weights-segment: $(STAMP)
 	SPINUP_THREADS=$${SPINUP_THREADS:-1} $(SPINUP) make workflows/segment_training.toml -j $(JOBS)
 	$(SPINUP) export workflows/segment_training.toml out/segment_training train eval
 	cp out/segment_training/train/train_segment/weights.pt tasks/weights/segment_net.pt
-	$(PY) -c 'from tasks.image.segment_net import write_shipped_digest; write_shipped_digest()'
+	$(PY) -m tasks.common.shipped segment_net.pt
 	cat out/segment_training/eval/eval_segment/metrics.json | head -c 6000
 
 eval-contour: $(STAMP)

@@ -54,13 +54,15 @@ class Options(BaseModel):
     init_weights: str | None = Field(None, description="weights.pt to fine-tune from (default: train from scratch)")
 
 
-def synth_chunks(g: Graph, job: Job, seeds: range, chunk: int, label: str, **fixed) -> list[Node]:
-    """Add generator tasks covering `seeds` in chunks (with `fixed` generator params); return them."""
+def synth_chunks(g: Graph, job: Job, seeds: range, chunk: int, label: str, task: str = "synth_bipeds",
+                 **fixed) -> list[Node]:
+    """Add generator tasks (`task`: synth_bipeds or synth_photos) covering `seeds` in chunks, with
+    `fixed` generator params; return them. Equal chunks give equal keys, so workflows share data."""
     nodes = []
     for start in range(seeds.start, seeds.stop, chunk):
         count = min(chunk, seeds.stop - start)
-        params = job.params_for("synth_bipeds", {"synth_bipeds": {"start": start, "count": count, **fixed}})
-        nodes.append(g.add("synth_bipeds", f"{label}/{start:06d}", params))
+        params = job.params_for(task, {task: {"start": start, "count": count, **fixed}})
+        nodes.append(g.add(task, f"{label}/{start:06d}", params))
     return nodes
 
 

@@ -22,7 +22,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from spinup.graph import Graph, Node, Source
 from spinup.job import Job
 from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
-from workflows.contour_training import Seeds, parse_seeds
+from workflows.contour_training import Seeds, parse_seeds, synth_chunks
 from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
 
 
@@ -37,16 +37,6 @@ class Options(BaseModel):
                             "relative to the job file; evaluation only")
 
 
-def chunks(g: Graph, job: Job, source: str, seeds: range, chunk: int, label: str) -> list[Node]:
-    """Add `source` generator tasks covering `seeds` in chunks; return them."""
-    nodes = []
-    for start in range(seeds.start, seeds.stop, chunk):
-        count = min(chunk, seeds.stop - start)
-        params = job.params_for(source, {source: {"start": start, "count": count}})
-        nodes.append(g.add(source, f"{label}/{start:06d}", params))
-    return nodes
-
-
 def build(job: Job) -> Graph:
     """Return the training graph with targets data, heldout, real, train and eval."""
     from spinup.errors import JobError
@@ -56,8 +46,8 @@ def build(job: Job) -> Graph:
     if set(train) & set(held):
         raise JobError(f"{job.path}: key 'options.heldout_seeds': overlaps train_seeds; expected disjoint ranges")
     g = Graph()
-    data = chunks(g, job, opts.source, train, opts.chunk, "data")
-    heldout = chunks(g, job, opts.source, held, opts.chunk, "heldout")
+    data = synth_chunks(g, job, train, opts.chunk, "data", opts.source)
+    heldout = synth_chunks(g, job, held, opts.chunk, "heldout", opts.source)
     real, names = [], []
     for k, folder in enumerate(opts.real):
         d = job.resolve(folder)

@@ -18,7 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from spinup.graph import Graph, Source
 from spinup.job import Job
-from workflows.contour_training import Seeds, parse_seeds
+from workflows.contour_training import Seeds, parse_seeds, synth_chunks
 from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
 from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
 
@@ -35,21 +35,11 @@ class Options(BaseModel):
     chunk: int = Field(100, ge=1, le=1000, description="photos per generator task, count (as keypoint_training, so the held-out photos are shared)")
 
 
-def photo_chunks(g: Graph, job: Job, seeds: range, chunk: int, label: str) -> list:
-    """Add synth_photos tasks covering `seeds` in chunks; return them."""
-    nodes = []
-    for start in range(seeds.start, seeds.stop, chunk):
-        params = job.params_for("synth_photos", {"synth_photos": {"start": start,
-                                                                  "count": min(chunk, seeds.stop - start)}})
-        nodes.append(g.add("synth_photos", f"{label}/{start:06d}", params))
-    return nodes
-
-
 def build(job: Job) -> Graph:
     """Return the graph with target `synthetic` and one target per real drawing."""
     opts = job.options_as(Options)
     g = Graph()
-    data = photo_chunks(g, job, parse_seeds(opts.seeds), opts.chunk, "heldout")
+    data = synth_chunks(g, job, parse_seeds(opts.seeds), opts.chunk, "heldout", "synth_photos")
     g.target("synthetic", [g.add("eval_prepare", "synthetic", job.params_for("eval_prepare"), data=data)])
     for name, files in REAL.items():
         src = {k: Source(CHARACTERS / f, f"examples/characters/{f}") for k, f in zip(("drawing", "mask", "joints"), files)}

@@ -47,6 +47,7 @@ class Check:
 
 CHECKS = (
     Check("check_prepare", "metrics.json", "mask_iou", "prepare", "higher", 0.005),
+    Check("check_prepare", "metrics.json", "mask_iou_tight", "prepare", "higher", 0.005),
     Check("check_prepare", "metrics.json", "joint_error_pct", "prepare", "lower", 0.5),
     Check("score_contour_removal", "score.json", "ink.ffc", "contour_mask", "lower", 0.01, "band_ink"),
     Check("score_contour_removal", "score.json", "contour_fraction.ffc", "contour_mask", "equal", 0.02,

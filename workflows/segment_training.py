@@ -21,8 +21,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from spinup.graph import Graph, Source
 from spinup.job import Job
 from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
-from workflows.contour_training import Seeds, parse_seeds
-from workflows.keypoint_training import chunks
+from workflows.contour_training import Seeds, parse_seeds, synth_chunks
 from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
 
 
@@ -52,8 +51,8 @@ def build(job: Job) -> Graph:
     if set(train) & set(held):
         raise JobError(f"{job.path}: key 'options.heldout_seeds': overlaps train_seeds; expected disjoint ranges")
     g = Graph()
-    data = chunks(g, job, "synth_photos", train, opts.chunk, "data")
-    heldout = chunks(g, job, "synth_photos", held, opts.chunk, "heldout")
+    data = synth_chunks(g, job, train, opts.chunk, "data", "synth_photos")
+    heldout = synth_chunks(g, job, held, opts.chunk, "heldout", "synth_photos")
     real = []
     for k, case in enumerate(opts.real):
         files = {"photo": job.resolve(case.photo), "mask": job.resolve(case.mask)}

@@ -45,7 +45,7 @@ def score_case(rgb: np.ndarray, truth: np.ndarray, joints: np.ndarray, paper: np
     from tasks.evaluation.prepare_scores import iou, paper_pixels, paper_ring_share
     from tasks.image.ink import snap_edge
     from tasks.image.keypoint_net import estimate
-    from tasks.image.keypoint_weights import shipped_weights
+    from tasks.common.shipped import shipped
     from tasks.image.prepare import PrepareParams, choose_mask, prepare_arrays
     from tasks.image.segment import shrink
 
@@ -76,7 +76,7 @@ def score_case(rgb: np.ndarray, truth: np.ndarray, joints: np.ndarray, paper: np
     gt = prep.crop.apply(joints)
     rows = np.flatnonzero(truth.any(axis=1))
     height = float(rows[-1] - rows[0] + 1) * prep.crop.scale
-    found = {"skeleton": prep.joints, "net": estimate(prep.drawing, prep.mask, "net", shipped_weights())[0]}
+    found = {"skeleton": prep.joints, "net": estimate(prep.drawing, prep.mask, "net", shipped("keypoints.pt"))[0]}
     for j in JOINT_METHODS:
         row[f"{j}_pck"] = round(pck(found[j], gt, height), 5)
         row[f"{j}_px"] = round(mean_error(found[j], gt), 3)

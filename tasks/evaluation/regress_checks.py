@@ -31,15 +31,17 @@ def _transform(prepared: Path) -> tuple[float, tuple[float, float]]:
       libraries=("numpy", "opencv-contrib-python-headless"))
 def check_prepare(ctx: TaskContext, params: CheckParams, given: Path, estimated: Path) -> None:
     """Compare the mask and joints prepare estimates (no mask, no joints given) with the given ones,
-    in the given-mask prepared frame: mask IoU, mean joint error (pixels and % of the image side)."""
+    in the given-mask prepared frame: mask IoU (against the given mask, and against it snapped to the
+    ink's edge), mean joint error (pixels and % of the image side)."""
     import cv2
     import numpy as np
 
     from tasks.common.joints import joints_array
     from tasks.common.raster import read_prepared
     from tasks.common.scores import mask_scores
+    from tasks.image.ink import snap_edge
 
-    _, mask_g = read_prepared(given)
+    drawing_g, mask_g = read_prepared(given)
     _, mask_e = read_prepared(estimated)
     (sg, og), (se, oe) = _transform(given), _transform(estimated)
     # prepared = source * scale + offset, so estimated -> source -> given frame
@@ -52,7 +54,11 @@ def check_prepare(ctx: TaskContext, params: CheckParams, given: Path, estimated:
     je = je * a + np.array([m[0, 2], m[1, 2]])
     err = np.linalg.norm(jg - je, axis=1)
     est_doc = json.loads((Path(estimated) / "joints.json").read_text())
+    # The given masks run onto the paper; the automatic one ends at the ink (issue 11): score it also
+    # against the given mask snapped to the ink's edge.
+    tight = snap_edge(drawing_g.min(axis=2), mask_g, reach=3)
     _write(ctx, {"mask_iou": round(mask_scores(warped, mask_g)["iou"], 5),
+                 "mask_iou_tight": round(mask_scores(warped, tight)["iou"], 5),
                  "joint_error_px": round(float(err.mean()), 3),
                  "joint_error_pct": round(float(100 * err.mean() / side), 4),
                  "joint_error_max_px": round(float(err.max()), 3),

@@ -10,7 +10,8 @@ gives ~1, a smeared or split one much less). Prediction averages the maps of the
 mirror (left/right channels swapped back).
 
 Weights files are {"format": FORMAT, "config": {...}, "state_dict": {...}} as train_keypoints writes
-them; the shipped ones are tasks/weights/keypoints.pt (tasks.image.keypoint_weights). torch is imported inside functions only.
+them; the shipped ones are tasks/weights/keypoints.pt (pinned in tasks.common.shipped). torch is imported
+inside functions only.
 """
 
 from __future__ import annotations

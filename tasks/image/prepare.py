@@ -136,7 +136,7 @@ def prepare_arrays(
     """Crop (H, W, 3) `rgb` and (H, W) bool `mask` to a padded square; map or estimate (16, 2) joints
     (estimation by `joints_model`, as PrepareParams.joints_model)."""
     from tasks.image.keypoint_net import estimate
-    from tasks.image.keypoint_weights import shipped_weights
+    from tasks.common.shipped import shipped
 
     crop = square_crop(crop_box(mask, joints), margin, resolution)
     drawing = resize_color(cut_square(rgb, crop, 255), resolution)
@@ -147,7 +147,7 @@ def prepare_arrays(
         )
     if joints is not None:
         return Prepared(drawing, small, crop.apply(joints), False, crop)
-    xy, conf, used = estimate(drawing, small, joints_model, None if joints_model == "skeleton" else shipped_weights())
+    xy, conf, used = estimate(drawing, small, joints_model, None if joints_model == "skeleton" else shipped("keypoints.pt"))
     return Prepared(drawing, small, xy, True, crop, conf, used)
 
 

@@ -17,7 +17,7 @@ the outer edge of the outline stroke with tasks.image.ink.snap_edge (SNAP_REACH;
 at 256 px is a few working pixels coarse). `segment_auto` runs both methods and keeps one (`choose`).
 
 Weights files are {"format": FORMAT, "config": {...}, "state_dict": {...}} as train_segment writes
-them; the shipped ones are tasks/weights/segment_net.pt, pinned by SHIPPED_XXH3. torch, numpy and
+them; the shipped ones are tasks/weights/segment_net.pt, pinned in tasks.common.shipped. torch, numpy and
 OpenCV are imported inside functions only.
 """
 
@@ -27,6 +27,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from tasks.common.shipped import shipped
 from tasks.image.segment_unet import (FORMAT, build, n_parameters, net_size, pad16,  # noqa: F401  (re-exported)
                                       probability, to_input)
 
@@ -36,10 +37,6 @@ if TYPE_CHECKING:
     from tasks.image.segment import Segmentation
 
 _EXPECTED = f"expected a weights.pt written by train_segment (format {FORMAT!r})"
-SHIPPED = Path(__file__).resolve().parents[1] / "weights" / "segment_net.pt"
-# xxh3-128 of the shipped weights: a task's cache key covers this module's source, so a retrained
-# tasks/weights/segment_net.pt must come with its new digest here (make weights-segment writes it).
-SHIPPED_XXH3 = "26f8eb48585e5c458fc8df7af8c3aaaa"
 # The classical path's working size (tasks.image.segment.segment's default): masks are made there.
 WORK_SIZE = 1000
 # Foreground probability at or above which a working-size pixel is in the mask, 0..1 ...
@@ -75,7 +72,7 @@ def _cached_model(path: str, mtime_ns: int, size_bytes: int):
 
 def resolve_weights(weights: Path | str | None):
     """The model of a weights file or train_segment output directory (None: the shipped, checked weights)."""
-    p = shipped_weights() if weights is None else Path(weights)
+    p = shipped("segment_net.pt") if weights is None else Path(weights)
     if p.is_dir():
         p = p / "weights.pt"
     st = p.stat() if p.is_file() else None
@@ -126,7 +123,7 @@ def segment_net(rgb: np.ndarray, weights: Path | None = None, flip: bool = True,
     """Segment the character in an (H, W, 3) uint8 RGB photo of a drawing with the network.
 
     `weights`: a weights file or train_segment output directory (None: the shipped weights, checked
-    against SHIPPED_XXH3); `flip`: average with the mirror image; `threshold`: foreground
+    against its digest in tasks.common.shipped); `flip`: average with the mirror image; `threshold`: foreground
     probability, 0..1; `reach`: snap_edge's reach at the working size, pixels (0: no snapping).
     Returns a tasks.image.segment.Segmentation at the photo's size."""
     import torch
@@ -160,31 +157,3 @@ def segment_auto(rgb: np.ndarray, weights: Path | None = None, agree: float = AG
     from tasks.image.segment import segment
 
     return choose(segment(rgb), segment_net(rgb, weights), agree)[0]
-
-
-def shipped_weights() -> Path:
-    """The shipped weights file, checked against SHIPPED_XXH3 (so that cache keys follow the weights)."""
-    import xxhash
-
-    from spinup.errors import SpinupError
-
-    if not SHIPPED.is_file():
-        raise SpinupError(f"segmentation weights {SHIPPED} are missing; expected the file make weights-segment writes")
-    got = xxhash.xxh3_128_hexdigest(SHIPPED.read_bytes())
-    if got != SHIPPED_XXH3:
-        raise SpinupError(f"segmentation weights {SHIPPED} have xxh3 {got}, but segment_net.SHIPPED_XXH3 is "
-                          f"{SHIPPED_XXH3}; expected both updated together (make weights-segment)")
-    return SHIPPED
-
-
-def write_shipped_digest() -> str:
-    """Record the xxh3-128 of the shipped weights as SHIPPED_XXH3 in this module's source; returns it."""
-    import re
-
-    import xxhash
-
-    digest = xxhash.xxh3_128_hexdigest(SHIPPED.read_bytes())
-    src = Path(__file__)
-    text = re.sub(r'^SHIPPED_XXH3 = "[^"]*"$', f'SHIPPED_XXH3 = "{digest}"', src.read_text(), count=1, flags=re.M)
-    src.write_text(text)
-    return digest

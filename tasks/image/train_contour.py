@@ -172,7 +172,6 @@ def train_contour(ctx: TaskContext, params: TrainContourParams, data: Path, init
 
     With `init` (a weights.pt of the same architecture) training fine-tunes those weights instead of
     starting from a random initialisation; the width/blocks/... params must then match its config."""
-    import math
 
     import numpy as np
     import torch
@@ -181,6 +180,7 @@ def train_contour(ctx: TaskContext, params: TrainContourParams, data: Path, init
 
     t_start = time.perf_counter()
     data = Path(data)
+    from tasks.common.lr_schedule import warmup_cosine
     from tasks.common.torch_model import torch_threads
 
     torch.set_num_threads(torch_threads())
@@ -212,14 +212,7 @@ def train_contour(ctx: TaskContext, params: TrainContourParams, data: Path, init
         print(f"fine-tuning from {init}", flush=True)
     model = model.to(memory_format=torch.channels_last)
     opt = torch.optim.AdamW(model.parameters(), lr=params.lr, weight_decay=params.weight_decay)
-    warm = max(1, int(params.warmup * params.steps))
-
-    def lr_at(step: int) -> float:
-        if step < warm:
-            return (step + 1) / warm
-        return 0.5 * (1 + math.cos(math.pi * (step - warm) / max(1, params.steps - warm)))
-
-    sched = torch.optim.lr_scheduler.LambdaLR(opt, lr_at)
+    sched = warmup_cosine(opt, params.steps, params.warmup)
     curve: list[dict[str, Any]] = []
     best: dict[str, Any] = {"f1": -1.0, "step": -1, "state": None, "scores": None}
     window: list[float] = []

@@ -26,6 +26,7 @@ from spinup.errors import InputError
 from spinup.task import Field, Params, TaskContext, task
 from tasks.common.joints import JOINT_NAMES
 from tasks.image.keypoint_net import FLIP_INDEX, FORMAT
+from tasks.synth.samples import synth_samples
 
 if TYPE_CHECKING:
     import numpy as np
@@ -55,26 +56,6 @@ class TrainKeypointsParams(Params):
     jitter: float = Field(0.25, ge=0, le=1, description="colour jitter strength: gain spread and offset, fraction")
     val_seeds: int = Field(32, ge=0, description="training characters held out for model selection, count")
     eval_every: int = Field(100, ge=1, description="steps between validations (and curve points), count")
-
-
-def sample_dirs(data: Path) -> list[Path]:
-    """Seed directories under `data`: a generator's output (index.json or <seed:06d>/ folders) or a folder of them."""
-    data = Path(data)
-
-    def seeds(d: Path) -> list[Path]:
-        if (d / "index.json").is_file():
-            doc = json.loads((d / "index.json").read_text())
-            if isinstance(doc.get("seeds"), list):
-                return [d / f"{int(s):06d}" for s in doc["seeds"]]
-        return sorted(p for p in d.iterdir() if p.is_dir() and p.name.isdigit() and (p / "mask.png").is_file())
-
-    own = seeds(data)
-    if own:
-        return own
-    out: list[Path] = []
-    for d in sorted((d for d in data.iterdir() if d.is_dir()), key=lambda d: (len(d.name), d.name)):
-        out += seeds(d)
-    return out
 
 
 def read_keypoint_sample(sample: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
@@ -281,11 +262,11 @@ def half_state(model) -> dict:
       libraries=("torch", "numpy", "opencv-contrib-python-headless"))
 def train_keypoints(ctx: TaskContext, params: TrainKeypointsParams, data: Path) -> None:
     """Train the keypoint network on the seed directories under `data`; write weights.pt and metrics.json."""
-    import math
 
     import numpy as np
     import torch
 
+    from tasks.common.lr_schedule import warmup_cosine
     from tasks.common.torch_model import torch_threads
     from tasks.image.keypoint_net import build, n_parameters
 
@@ -296,7 +277,7 @@ def train_keypoints(ctx: TaskContext, params: TrainKeypointsParams, data: Path) 
     torch.set_num_threads(torch_threads())
     torch.manual_seed(params.seed)
     rng = np.random.default_rng(params.seed)
-    samples = sample_dirs(Path(data))
+    samples = synth_samples(data)
     if len(samples) <= params.val_seeds:
         raise InputError(f"data: {data} holds {len(samples)} samples; expected more than val_seeds={params.val_seeds}")
     order = rng.permutation(len(samples))
@@ -311,14 +292,7 @@ def train_keypoints(ctx: TaskContext, params: TrainKeypointsParams, data: Path) 
 
     model = build(size=params.size, stride=params.stride, width=params.width, joints=len(JOINT_NAMES))
     opt = torch.optim.AdamW(model.parameters(), lr=params.lr, weight_decay=params.weight_decay)
-    warm = max(1, int(params.warmup * params.steps))
-
-    def lr_at(step: int) -> float:
-        if step < warm:
-            return (step + 1) / warm
-        return 0.5 * (1 + math.cos(math.pi * (step - warm) / max(1, params.steps - warm)))
-
-    sched = torch.optim.lr_scheduler.LambdaLR(opt, lr_at)
+    sched = warmup_cosine(opt, params.steps, params.warmup)
     curve: list[dict[str, Any]] = []
     best: dict[str, Any] = {"key": None, "step": -1, "state": None, "scores": None}
     window: list[float] = []

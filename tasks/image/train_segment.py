@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any
 from spinup.errors import InputError
 from spinup.task import Field, Params, TaskContext, task
 from tasks.image.segment_unet import FORMAT
+from tasks.synth.samples import synth_samples
 
 if TYPE_CHECKING:
     import numpy as np
@@ -53,26 +54,6 @@ class TrainSegmentParams(Params):
     jpeg: float = Field(0.4, ge=0, le=1, description="chance of a JPEG round trip (quality 35-95), fraction")
     val_seeds: int = Field(24, ge=0, description="training photos held out for model selection, count")
     eval_every: int = Field(100, ge=1, description="steps between validations (and curve points), count")
-
-
-def sample_dirs(data: Path) -> list[Path]:
-    """Seed directories under `data`: a synth_photos output (index.json) or a folder of such outputs."""
-    data = Path(data)
-
-    def seeds(d: Path) -> list[Path]:
-        if (d / "index.json").is_file():
-            doc = json.loads((d / "index.json").read_text())
-            if isinstance(doc.get("seeds"), list):
-                return [d / f"{int(s):06d}" for s in doc["seeds"]]
-        return sorted(p for p in d.iterdir() if p.is_dir() and p.name.isdigit() and (p / "photo.png").is_file())
-
-    own = seeds(data)
-    if own:
-        return own
-    out: list[Path] = []
-    for d in sorted((d for d in data.iterdir() if d.is_dir()), key=lambda d: (len(d.name), d.name)):
-        out += seeds(d)
-    return out
 
 
 def read_sample(sample: Path) -> tuple[np.ndarray, np.ndarray, str]:
@@ -236,11 +217,11 @@ def half_state(model) -> dict:
 
 def train(params: TrainSegmentParams, samples: list[Path], out: Path, progress=None) -> dict[str, Any]:
     """Train on `samples` (synth_photos seed directories); write out/weights.pt; return the metrics document."""
-    import math
 
     import numpy as np
     import torch
 
+    from tasks.common.lr_schedule import warmup_cosine
     from tasks.common.torch_model import torch_threads
     from tasks.image.segment_unet import build, n_parameters
 
@@ -266,14 +247,7 @@ def train(params: TrainSegmentParams, samples: list[Path], out: Path, progress=N
 
     model = build(size=params.size, width=params.width)
     opt = torch.optim.AdamW(model.parameters(), lr=params.lr, weight_decay=params.weight_decay)
-    warm = max(1, int(params.warmup * params.steps))
-
-    def lr_at(step: int) -> float:
-        if step < warm:
-            return (step + 1) / warm
-        return 0.5 * (1 + math.cos(math.pi * (step - warm) / max(1, params.steps - warm)))
-
-    sched = torch.optim.lr_scheduler.LambdaLR(opt, lr_at)
+    sched = warmup_cosine(opt, params.steps, params.warmup)
     curve: list[dict[str, Any]] = []
     best: dict[str, Any] = {"key": None, "step": -1, "state": None, "scores": None}
     window: list[float] = []
@@ -326,6 +300,6 @@ def train(params: TrainSegmentParams, samples: list[Path], out: Path, progress=N
 def train_segment(ctx: TaskContext, params: TrainSegmentParams, data: Path) -> None:
     """Train the segmentation U-Net on the synth_photos seed directories under `data`; write weights.pt and
     metrics.json (the training curve, validation IoU, timings)."""
-    samples = sample_dirs(Path(data))
+    samples = synth_samples(data)
     doc = train(params, samples, ctx.out, ctx.progress)
     (ctx.out / "metrics.json").write_text(json.dumps(doc, indent=2) + "\n")

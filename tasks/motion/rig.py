@@ -151,6 +151,14 @@ def biharmonic_weights(verts: np.ndarray, faces: np.ndarray, bones: list[dict]) 
         sel = own[dist[own, b] <= cut]
         b_idx.append(sel)
         bc_col.append(np.full(len(sel), b))
+    # Every connected piece of the mesh needs a handle, or libigl's system is singular (a stick limb
+    # of a thin drawing can come off the body as its own piece): give each piece its nearest bone.
+    piece = mesh_pieces(len(verts), faces)
+    for k in np.setdiff1d(np.unique(piece), piece[np.concatenate(b_idx)]):
+        own = np.flatnonzero(piece == k)
+        v, b = np.unravel_index(np.argmin(dist[own]), (len(own), len(bones)))
+        b_idx.append(own[[v]])
+        bc_col.append(np.array([b]))
     bi, bcol = np.concatenate(b_idx), np.concatenate(bc_col)
     bc = np.zeros((len(bi), len(bones)))
     bc[np.arange(len(bi)), bcol] = 1.0
@@ -158,6 +166,17 @@ def biharmonic_weights(verts: np.ndarray, faces: np.ndarray, bones: list[dict]) 
                      bi.astype(np.int64), bc, 2)
     w = np.clip(w, 0, None)
     return w / np.maximum(w.sum(1, keepdims=True), 1e-12)
+
+
+def mesh_pieces(n: int, faces: np.ndarray) -> np.ndarray:
+    """Label each of `n` vertices with its connected piece of the (F, 3) triangle mesh; (n,) int."""
+    import numpy as np
+    from scipy import sparse
+    from scipy.sparse.csgraph import connected_components
+
+    e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]]])
+    adj = sparse.coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n))
+    return connected_components(adj, directed=False)[1]
 
 
 def limit_influences(w: np.ndarray, k: int = MAX_INFLUENCES) -> tuple[np.ndarray, np.ndarray]:

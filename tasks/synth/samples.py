@@ -11,7 +11,7 @@ if TYPE_CHECKING:
 
 
 def synth_samples(data: Path) -> list[Path]:
-    """List the sample directories of a synth_bipeds output, or of every such output directly under `data`."""
+    """List the seed directories of a synth_bipeds or synth_photos output, or of every such output directly under `data`."""
     data = Path(data)
     chunks = [data] if (data / "index.json").is_file() else sorted(
         (d for d in data.iterdir() if (d / "index.json").is_file()), key=lambda d: (len(d.name), d.name))

@@ -202,16 +202,20 @@ def test_training_task_is_deterministic(tmp_path: Path, monkeypatch: pytest.Monk
 
 
 def test_shipped_weights() -> None:
-    from tasks.image.keypoint_weights import SHIPPED, shipped_weights
+    from tasks.common.shipped import WEIGHTS, shipped
 
-    assert shipped_weights() == SHIPPED  # present, and its digest matches keypoint_weights.SHIPPED_XXH3
+    SHIPPED = WEIGHTS / "keypoints.pt"
+
+    assert shipped("keypoints.pt") == SHIPPED  # present, and its digest matches the pin
     assert SHIPPED.stat().st_size <= 10 * 2**20
 
 
 def test_predict_on_a_bundled_character() -> None:
     from tasks.common.raster import read_mask, read_rgba
     from tasks.image.keypoint_net import predict_joints
-    from tasks.image.keypoint_weights import SHIPPED
+    from tasks.common.shipped import shipped
+
+    SHIPPED = shipped("keypoints.pt")
     from tasks.image.prepare import prepare_arrays
 
     rgb, _ = read_rgba(CHAR1 / "texture.png", "drawing")
@@ -255,7 +259,9 @@ def test_low_confidence_ring() -> None:
 @pytest.mark.parametrize("method", ["auto", "net"])
 def test_estimate_survives_odd_masks(method: str) -> None:
     from tasks.image.keypoint_net import estimate
-    from tasks.image.keypoint_weights import SHIPPED
+    from tasks.common.shipped import shipped
+
+    SHIPPED = shipped("keypoints.pt")
 
     rng = np.random.default_rng(2)
     masks = {"pixel": np.zeros((256, 256), bool), "full": np.ones((256, 256), bool),

@@ -31,7 +31,8 @@ def test_pinned_default_params_of_pipeline_tasks():
     # Changing a task's defaults changes its results: make it a conscious edit of this table.
     import xxhash
 
-    pinned = {"prepare": "f8ac08c2ef2b75d6", "contour_mask_baseline": "c780d039d667448a",
+    pinned = {"prepare": "ddec6af3dfd76713",  # issue 11: seg_method, seg_gap, seg_holes, joints_model
+              "contour_mask_baseline": "c780d039d667448a",
               "inpaint": "a32081db738c0fae", "read_motion": "5a0601f18b88f3dd"}
     for name, digest in pinned.items():
         params = get_task(name).params().model_dump(mode="json")

@@ -89,11 +89,12 @@ def test_a_few_steps_lower_the_loss(tmp_path: Path) -> None:
     import torch
 
     from tasks.image.segment_net import build
-    from tasks.image.train_segment import TrainSegmentParams, load_samples, make_batch, sample_dirs, seg_loss
+    from tasks.image.train_segment import TrainSegmentParams, load_samples, make_batch, seg_loss
+    from tasks.synth.samples import synth_samples
 
     torch.manual_seed(0)
     torch.set_num_threads(1)
-    samples = sample_dirs(write_photos(tmp_path / "data", 6))
+    samples = synth_samples(write_photos(tmp_path / "data", 6))
     a = load_samples(samples)
     p = TrainSegmentParams(size=64, canvas=64, width=8)
     rng = np.random.default_rng(0)
@@ -131,23 +132,16 @@ def test_train_task_writes_loadable_weights(tmp_path: Path, monkeypatch) -> None
 
 
 def test_shipped_weights_size_and_digest() -> None:
-    import xxhash
+    from tasks.common.shipped import shipped
 
-    from tasks.image.segment_net import SHIPPED, SHIPPED_XXH3
-
-    if not SHIPPED.is_file():
-        pytest.skip("no shipped segmentation weights yet (make weights-segment)")
-    assert SHIPPED.stat().st_size <= 5_000_000
-    assert xxhash.xxh3_128_hexdigest(SHIPPED.read_bytes()) == SHIPPED_XXH3
+    assert shipped("segment_net.pt").stat().st_size <= 5_000_000  # present, and its digest matches the pin
 
 
 def test_shipped_net_on_a_bundled_drawing() -> None:
     from tasks.common.raster import read_gray, read_rgba
     from tasks.evaluation.prepare_scores import iou
-    from tasks.image.segment_net import SHIPPED, segment_net
+    from tasks.image.segment_net import segment_net
 
-    if not SHIPPED.is_file():
-        pytest.skip("no shipped segmentation weights yet (make weights-segment)")
     rgb, _ = read_rgba(CHAR1 / "texture.png", "texture")
     given = read_gray(CHAR1 / "mask.png", "mask") > 127
     seg = segment_net(rgb)

@@ -1,0 +1,52 @@
+"""The shipped model weights that tasks load from tasks/weights/, and their pinned digests.
+
+A task's cache key covers the source of the modules it imports, not data files: pinning each
+file's xxh3-128 here makes a retrained file change the keys of the tasks that load it (prepare).
+`make weights-keypoints` / `make weights-segment` re-pin with `python -m tasks.common.shipped NAME`.
+The contour detector's weights travel as a task input instead (workflows.drawing_spinup).
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+from pathlib import Path
+
+from spinup.errors import SpinupError
+
+WEIGHTS = Path(__file__).resolve().parents[1] / "weights"
+# file name -> (xxh3-128, the make target that writes it)
+PINNED = {
+    "keypoints.pt": ("85244c8eacf826f1888f1c77c8ffc6d9", "make weights-keypoints"),
+    "segment_net.pt": ("26f8eb48585e5c458fc8df7af8c3aaaa", "make weights-segment"),
+}
+
+
+def shipped(name: str) -> Path:
+    """Return the path of shipped weights `name`, checked against its pinned digest."""
+    import xxhash
+
+    digest, target = PINNED[name]
+    path = WEIGHTS / name
+    if not path.is_file():
+        raise SpinupError(f"weights {path} are missing; expected the file {target} writes")
+    got = xxhash.xxh3_128_hexdigest(path.read_bytes())
+    if got != digest:
+        raise SpinupError(f"weights {path} have xxh3 {got}, but tasks.common.shipped pins {digest}; "
+                          f"expected both updated together ({target})")
+    return path
+
+
+def pin(name: str) -> str:
+    """Record the xxh3-128 of shipped weights `name` in this module's source; return it."""
+    import xxhash
+
+    digest = xxhash.xxh3_128_hexdigest((WEIGHTS / name).read_bytes())
+    src = Path(__file__)
+    pattern = rf'^(    "{re.escape(name)}": \(")[0-9a-f]*(")'
+    src.write_text(re.sub(pattern, rf"\g<1>{digest}\g<2>", src.read_text(), count=1, flags=re.M))
+    return digest
+
+
+if __name__ == "__main__":
+    print(pin(sys.argv[1]))
