@@ -54,6 +54,16 @@ class Options(BaseModel):
     init_weights: str | None = Field(None, description="weights.pt to fine-tune from (default: train from scratch)")
 
 
+def split_seeds(job: Job, train_seeds: str, heldout_seeds: str) -> tuple[range, range]:
+    """Parse the training and held-out seeds "A:B" of a job; refuse them when they overlap."""
+    train, held = parse_seeds(train_seeds), parse_seeds(heldout_seeds)
+    if set(train) & set(held):
+        from spinup.errors import JobError
+
+        raise JobError(f"{job.path}: key 'options.heldout_seeds': overlaps train_seeds; expected disjoint ranges")
+    return train, held
+
+
 def synth_chunks(g: Graph, job: Job, seeds: range, chunk: int, label: str, task: str = "synth_bipeds",
                  **fixed) -> list[Node]:
     """Add generator tasks (`task`: synth_bipeds or synth_photos) covering `seeds` in chunks, with
@@ -69,11 +79,7 @@ def synth_chunks(g: Graph, job: Job, seeds: range, chunk: int, label: str, task:
 def build(job: Job) -> Graph:
     """Return the training graph with targets data, heldout, train and eval."""
     opts = job.options_as(Options)
-    train, held = parse_seeds(opts.train_seeds), parse_seeds(opts.heldout_seeds)
-    if set(train) & set(held):
-        from spinup.errors import JobError
-
-        raise JobError(f"{job.path}: key 'options.heldout_seeds': overlaps train_seeds; expected disjoint ranges")
+    train, held = split_seeds(job, opts.train_seeds, opts.heldout_seeds)
     g = Graph()
     data = synth_chunks(g, job, train, opts.chunk, "data")
     heldout = synth_chunks(g, job, held, opts.chunk, "heldout")

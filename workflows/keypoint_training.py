@@ -19,10 +19,10 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from spinup.graph import Graph, Node, Source
+from spinup.graph import Graph, Source
 from spinup.job import Job
 from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
-from workflows.contour_training import Seeds, parse_seeds, synth_chunks
+from workflows.contour_training import Seeds, split_seeds, synth_chunks
 from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
 
 
@@ -42,9 +42,7 @@ def build(job: Job) -> Graph:
     from spinup.errors import JobError
 
     opts = job.options_as(Options)
-    train, held = parse_seeds(opts.train_seeds), parse_seeds(opts.heldout_seeds)
-    if set(train) & set(held):
-        raise JobError(f"{job.path}: key 'options.heldout_seeds': overlaps train_seeds; expected disjoint ranges")
+    train, held = split_seeds(job, opts.train_seeds, opts.heldout_seeds)
     g = Graph()
     data = synth_chunks(g, job, train, opts.chunk, "data", opts.source)
     heldout = synth_chunks(g, job, held, opts.chunk, "heldout", opts.source)

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import re
 import sys
+from functools import lru_cache
 from pathlib import Path
+from typing import Any, Callable
 
 from spinup.errors import SpinupError
 
@@ -35,6 +37,23 @@ def shipped(name: str) -> Path:
         raise SpinupError(f"weights {path} have xxh3 {got}, but tasks.common.shipped pins {digest}; "
                           f"expected both updated together ({target})")
     return path
+
+
+def load_weights(path: Path | str, load: Callable[[Path], Any]) -> Any:
+    """Return `load(file)` for a weights file or a training task's output directory (its weights.pt),
+    reusing the loaded model while the file keeps its modification time and size."""
+    p = Path(path)
+    if p.is_dir():
+        p = p / "weights.pt"
+    if not p.is_file():
+        return load(p)  # the loader says what is wrong with the path
+    st = p.stat()
+    return _cached(load, str(p), st.st_mtime_ns, st.st_size)
+
+
+@lru_cache(maxsize=8)
+def _cached(load: Callable[[Path], Any], path: str, mtime_ns: int, size_bytes: int) -> Any:
+    return load(Path(path))
 
 
 def pin(name: str) -> str:

@@ -10,13 +10,10 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from spinup.task import Field, Params, TaskContext, task
 from tasks.common.joints import JOINT_NAMES
-
-if TYPE_CHECKING:
-    import numpy as np
 
 
 class EvalKeypointsParams(Params):
@@ -67,10 +64,11 @@ def score_methods(cases: list[dict[str, Any]], low: float) -> dict[str, dict]:
 
 def synthetic_cases(data: Path) -> list[dict[str, Any]]:
     """Every sample under `data` prepared as at inference, with its kind."""
-    from tasks.image.train_keypoints import prepared_sample, read_keypoint_sample, sample_dirs
+    from tasks.image.train_keypoints import prepared_sample, read_keypoint_sample
+    from tasks.synth.samples import synth_samples
 
     out = []
-    for s in sample_dirs(data):
+    for s in synth_samples(data):
         rgb, mask, joints, kind = read_keypoint_sample(s)
         out.append({**prepared_sample(rgb, mask, joints), "kind": kind, "name": s.name})
     return out

@@ -151,9 +151,9 @@ def eval_segment(ctx: TaskContext, params: EvalSegmentParams, data: Path, weight
     import numpy as np
 
     from tasks.common.raster import read_gray, read_rgba, write_png
-    from tasks.image.train_segment import sample_dirs
+    from tasks.synth.samples import synth_samples
 
-    seeds = sample_dirs(Path(data))
+    seeds = synth_samples(data)
     rows, sheet = [], []
     shown: dict[str, int] = {}
     for d in ctx.progress(seeds, label="held-out"):

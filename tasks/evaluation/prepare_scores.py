@@ -40,11 +40,11 @@ def paper_pixels(rgb: np.ndarray, reference: np.ndarray) -> np.ndarray:
     import cv2
     import numpy as np
 
+    from tasks.image.ink import local_mean
+
     dark = rgb.min(axis=2).astype(np.float32)
     outside = (~cv2.dilate(reference.astype(np.uint8), np.ones((3, 3), np.uint8), iterations=4).astype(bool))
-    w = outside.astype(np.float32)
-    sigma = max(4.0, 0.01 * max(dark.shape))
-    level = cv2.GaussianBlur(dark * w, (0, 0), sigma) / np.maximum(cv2.GaussianBlur(w, (0, 0), sigma), 1e-6)
+    level = local_mean(dark, outside, max(4.0, 0.01 * max(dark.shape)))[0]
     return (level - dark) < PAPER_CONTRAST
 
 

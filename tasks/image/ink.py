@@ -24,6 +24,20 @@ RULED_FAMILY = 3
 RULED_COVER = 0.7
 
 
+def local_mean(img: np.ndarray, known: np.ndarray, sigma: float) -> tuple[np.ndarray, np.ndarray]:
+    """Interpolate an (H, W) or (H, W, C) image from its (H, W) bool `known` pixels: a Gaussian-weighted
+    mean `sigma` pixels wide; returns the float32 mean (shape of `img`) and the (H, W) weight there."""
+    import cv2
+    import numpy as np
+
+    w = known.astype(np.float32)
+    wsum = cv2.GaussianBlur(w, (0, 0), sigma)
+    wimg = img.astype(np.float32) * (w[:, :, None] if img.ndim == 3 else w)
+    acc = cv2.GaussianBlur(wimg, (0, 0), sigma).reshape(img.shape)
+    den = np.maximum(wsum, 1e-6)
+    return acc / (den[:, :, None] if img.ndim == 3 else den), wsum
+
+
 def snap_edge(dark: np.ndarray, mask: np.ndarray, reach: int = 2) -> np.ndarray:
     """Move the edge of (H, W) bool `mask` to where the ink covers half a pixel; (H, W) bool.
 
@@ -40,11 +54,9 @@ def snap_edge(dark: np.ndarray, mask: np.ndarray, reach: int = 2) -> np.ndarray:
     k = np.ones((3, 3), np.uint8)
     grown = cv2.dilate(m8, k, iterations=reach) > 0
     core = cv2.erode(m8, k, iterations=reach) > 0
-    outside = (~cv2.dilate(m8, k, iterations=reach + 1).astype(bool)).astype(np.float32)
+    outside = ~cv2.dilate(m8, k, iterations=reach + 1).astype(bool)
     d = dark.astype(np.float32)
-    sigma = 2.0 + reach
-    wsum = cv2.GaussianBlur(outside, (0, 0), sigma)
-    paper = cv2.GaussianBlur(d * outside, (0, 0), sigma) / np.maximum(wsum, 1e-6)
+    paper, wsum = local_mean(d, outside, 2.0 + reach)
     inkl = cv2.erode(np.where(mask, d, 255.0).astype(np.float32), np.ones((5, 5), np.uint8))
     half = (paper - d) >= HALF_COVERAGE * (paper - inkl)
     # Where no outside paper is near (deep inside, or a crowded edge) the mask stays as it is.
@@ -84,6 +96,7 @@ def ruled_lines(ink: np.ndarray) -> np.ndarray:
     tilt = np.degrees(np.minimum(theta % (np.pi / 2), np.pi / 2 - theta % (np.pi / 2)))
     ok = tilt <= RULED_TILT
     deg = np.degrees(theta)
+    near = cv2.dilate(ink.astype(np.uint8), np.ones((3, 3), np.uint8))
     far = max(h, w) * 2
     for i in np.flatnonzero(ok):
         # A sheet's lines come in families of parallels; a character's long straight stroke stands alone.
@@ -97,7 +110,6 @@ def ruled_lines(ink: np.ndarray) -> np.ndarray:
         if inside.sum() < votes:
             continue
         # Lines through a dense drawing collect votes too; a sheet's line has ink along most of its length.
-        near = cv2.dilate(ink.astype(np.uint8), np.ones((3, 3), np.uint8))
         if near[ys[inside], xs[inside]].mean() < RULED_COVER:
             continue
         a = (int(round(x0 - far * s_)), int(round(y0 + far * c)))
@@ -107,28 +119,6 @@ def ruled_lines(ink: np.ndarray) -> np.ndarray:
     # Where a drawn stroke or fill crosses the line, the ink on either side keeps the crossing.
     rest = cv2.dilate((ink & ~line).astype(np.uint8), np.ones((3, 3), np.uint8), iterations=2) > 0
     return line & ~rest
-
-
-def _skeleton_graph(skel: np.ndarray):
-    """Return the (N, 2) row, col of skeleton pixels and their sparse 8-neighbour step-length graph."""
-    import numpy as np
-    from scipy import sparse
-
-    rc = np.argwhere(skel)
-    index = -np.ones(skel.shape, np.int64)
-    index[rc[:, 0], rc[:, 1]] = np.arange(len(rc))
-    pad = np.pad(index, 1, constant_values=-1)
-    rows, cols, wts = [], [], []
-    for dr, dc in ((0, 1), (1, -1), (1, 0), (1, 1)):
-        nb = pad[1 + dr: 1 + dr + skel.shape[0], 1 + dc: 1 + dc + skel.shape[1]][rc[:, 0], rc[:, 1]]
-        ok = nb >= 0
-        rows.append(np.flatnonzero(ok))
-        cols.append(nb[ok])
-        wts.append(np.full(ok.sum(), np.hypot(dr, dc)))
-    r, c, wt = np.concatenate(rows), np.concatenate(cols), np.concatenate(wts)
-    g = sparse.coo_matrix((np.concatenate([wt, wt]), (np.concatenate([r, c]), np.concatenate([c, r]))),
-                          shape=(len(rc),) * 2).tocsr()
-    return rc, g
 
 
 def bridge_gaps(ink: np.ndarray, reach: float) -> np.ndarray:
@@ -143,37 +133,34 @@ def bridge_gaps(ink: np.ndarray, reach: float) -> np.ndarray:
     import numpy as np
     from scipy import ndimage as ndi
     from scipy.sparse.csgraph import dijkstra
+    from scipy.spatial import cKDTree
     from skimage.morphology import skeletonize
+
+    from tasks.image.joint_estimate import skeleton_graph
 
     out = np.zeros(ink.shape, np.uint8)
     skel = skeletonize(ink)
     if reach < 2 or skel.sum() < 3:
         return out > 0
-    rc, g = _skeleton_graph(skel)
-    ends = np.flatnonzero(np.diff(g.indptr) == 1)
+    sk = skeleton_graph(skel, ndi.distance_transform_edt(ink))
+    ends = sk.ends()
     if len(ends) == 0 or len(ends) > 4000:
         return out > 0
-    width = ndi.distance_transform_edt(ink)
-    along = dijkstra(g, indices=ends, limit=3 * reach)
-    from scipy.spatial import cKDTree
-
-    tree = cKDTree(rc)
+    along = dijkstra(sk.graph, indices=ends, limit=3 * reach)
+    xy = sk.xy
+    tree = cKDTree(xy)
     for k, e in enumerate(ends):
-        near = np.array(tree.query_ball_point(rc[e], reach), np.int64)
+        near = np.array(tree.query_ball_point(xy[e], reach), np.int64)
         far = near[~np.isfinite(along[k, near])]
-        if len(far) == 0:
-            continue
         back = np.flatnonzero((along[k] >= 3) & (along[k] <= 8))
-        if len(back) == 0:
+        if len(far) == 0 or len(back) == 0:
             continue
-        heading = rc[e] - rc[back].mean(0)
-        to = rc[far] - rc[e]
+        heading = xy[e] - xy[back].mean(0)
+        to = xy[far] - xy[e]
         dist = np.linalg.norm(to, axis=1)
-        cos = to @ heading / np.maximum(dist * np.linalg.norm(heading), 1e-9)
-        ok = cos > np.cos(np.radians(70))
-        if not ok.any():
-            continue
-        j = far[ok][np.argmin(dist[ok])]
-        thick = max(2, int(round(2 * width[tuple(rc[e])])))
-        cv2.line(out, (int(rc[e, 1]), int(rc[e, 0])), (int(rc[j, 1]), int(rc[j, 0])), 1, thick)
+        ok = to @ heading / np.maximum(dist * np.linalg.norm(heading), 1e-9) > np.cos(np.radians(70))
+        if ok.any():
+            j = far[ok][np.argmin(dist[ok])]
+            thick = max(2, int(round(2 * sk.radius[e])))
+            cv2.line(out, tuple(int(v) for v in xy[e]), tuple(int(v) for v in xy[j]), 1, thick)
     return out > 0

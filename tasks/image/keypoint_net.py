@@ -16,7 +16,6 @@ inside functions only.
 
 from __future__ import annotations
 
-from functools import lru_cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -134,10 +133,6 @@ def load_model(path: Path):
     return fold_batch_norms(model)
 
 
-@lru_cache(maxsize=4)
-def _cached_model(path: str, mtime_ns: int, size_bytes: int):
-    return load_model(Path(path))
-
 
 def probabilities(model, x: np.ndarray, flip: bool = True) -> np.ndarray:
     """Per-joint probability maps (N, J, h, w) of a (N, 4, s, s) input batch; with `flip`, averaged with the mirror's."""
@@ -163,16 +158,13 @@ def predict_joints(drawing: np.ndarray, mask: np.ndarray, weights: Path | str, f
     Returns (16, 2) float x, y pixels of the drawing and (16,) confidence in [0, 1]."""
     import numpy as np
 
-    from tasks.common.torch_model import torch_threads
-
     import torch
 
+    from tasks.common.shipped import load_weights
+    from tasks.common.torch_model import torch_threads
+
     torch.set_num_threads(min(torch.get_num_threads(), torch_threads()))
-    p = Path(weights)
-    if p.is_dir():
-        p = p / "weights.pt"
-    st = p.stat() if p.is_file() else None
-    model = _cached_model(str(p), st.st_mtime_ns, st.st_size) if st else load_model(p)
+    model = load_weights(weights, load_model)
     cfg: dict[str, Any] = model.config
     R = int(drawing.shape[0])
     if drawing.shape[:2] != (R, R) or mask.shape != (R, R):

@@ -112,7 +112,9 @@ def paper_holes(rgb: np.ndarray, fg: np.ndarray, ink: np.ndarray, min_share: flo
     import cv2
     import numpy as np
 
-    papery = colour_distance(rgb, paper_colours(rgb, ~fg, 0.08 * max(fg.shape))) < PAPER_DELTA
+    from tasks.image.ink import local_mean
+
+    papery = colour_distance(rgb, local_mean(rgb, ~fg, 0.08 * max(fg.shape))[0]) < PAPER_DELTA
     inside = fg & ~ink
     n, lab, stats, _ = cv2.connectedComponentsWithStats(inside.astype(np.uint8), connectivity=4)
     if n <= 1:
@@ -127,18 +129,6 @@ def paper_holes(rgb: np.ndarray, fg: np.ndarray, ink: np.ndarray, min_share: flo
     return hole[lab]
 
 
-def paper_colours(rgb: np.ndarray, paper: np.ndarray, sigma: float) -> np.ndarray:
-    """Interpolate the paper's colour under every pixel of an (H, W, 3) photo from the (H, W) bool
-    pixels known to be paper (a Gaussian-weighted mean `sigma` pixels wide); (H, W, 3) float32."""
-    import cv2
-    import numpy as np
-
-    w = paper.astype(np.float32)
-    wsum = cv2.GaussianBlur(w, (0, 0), sigma)
-    acc = cv2.GaussianBlur(rgb.astype(np.float32) * w[:, :, None], (0, 0), sigma)
-    return acc / np.maximum(wsum, 1e-6)[:, :, None]
-
-
 def colour_distance(rgb: np.ndarray, paper: np.ndarray) -> np.ndarray:
     """The largest channel difference between an (H, W, 3) photo and (H, W, 3) paper colours; (H, W)."""
     import numpy as np
@@ -147,18 +137,19 @@ def colour_distance(rgb: np.ndarray, paper: np.ndarray) -> np.ndarray:
 
 
 def coloured(rgb: np.ndarray, ink: np.ndarray, sigma: float) -> np.ndarray:
-    """Mark the pixels of an (H, W, 3) photo whose colour is not the paper's (fills, crayon); (H, W) bool.
+    """Mark the pixels off the (H, W) bool ink of an (H, W, 3) photo whose colour is not the paper's
+    (fills, crayon), specks dropped; (H, W) bool.
 
     The paper is what the border's flood reaches around the (H, W) bool ink; estimated twice, the
     second time without the pixels the first estimate called coloured (a fill the flood leaked into).
     """
-    from tasks.image.ink import drop_specks
+    from tasks.image.ink import drop_specks, local_mean
 
     paper = ~fill_from_border(ink)
     for _ in range(2):
-        col = colour_distance(rgb, paper_colours(rgb, paper, sigma)) > COLOUR_DELTA
+        col = colour_distance(rgb, local_mean(rgb, paper, sigma)[0]) > COLOUR_DELTA
         paper = paper & ~col
-    return drop_specks(col & ~ink, max(8, round(2e-4 * ink.size))) | (col & ink)
+    return drop_specks(col & ~ink, max(8, round(2e-4 * ink.size)))
 
 
 def closed_fill(ink: np.ndarray, radius: float) -> np.ndarray:
@@ -241,8 +232,8 @@ def segment(rgb: np.ndarray, work_size: int = 1000, block: int = 51, offset: flo
         ink = cv2.morphologyEx(ink.astype(np.uint8), cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8),
                                iterations=close) > 0
     ink |= coloured(small, ink, COLOUR_SIGMA * max(ink.shape))
-    first = pick_component(fill_from_border(ink))[0]
     fg = fill_from_border(ink)
+    first = pick_component(fg)[0]
     if first.any():
         x0, y0, x1, y1 = mask_box(first)
         reach = gap * max(x1 - x0, y1 - y0)

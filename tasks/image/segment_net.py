@@ -23,11 +23,10 @@ OpenCV are imported inside functions only.
 
 from __future__ import annotations
 
-from functools import lru_cache
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from tasks.common.shipped import shipped
+from tasks.common.shipped import load_weights, shipped
 from tasks.image.segment_unet import (FORMAT, build, n_parameters, net_size, pad16,  # noqa: F401  (re-exported)
                                       probability, to_input)
 
@@ -65,18 +64,10 @@ def load_model(path: Path):
     return fold_batch_norms(model)
 
 
-@lru_cache(maxsize=4)
-def _cached_model(path: str, mtime_ns: int, size_bytes: int):
-    return load_model(Path(path))
-
 
 def resolve_weights(weights: Path | str | None):
     """The model of a weights file or train_segment output directory (None: the shipped, checked weights)."""
-    p = shipped("segment_net.pt") if weights is None else Path(weights)
-    if p.is_dir():
-        p = p / "weights.pt"
-    st = p.stat() if p.is_file() else None
-    return _cached_model(str(p), st.st_mtime_ns, st.st_size) if st else load_model(p)
+    return load_weights(shipped("segment_net.pt") if weights is None else weights, load_model)
 
 
 def mask_from_probability(small: np.ndarray, prob: np.ndarray, threshold: float = THRESHOLD,

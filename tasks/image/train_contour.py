@@ -159,12 +159,6 @@ def validate(model, arrays: dict[str, np.ndarray], threshold: float = 0.5) -> di
     return summarise(counts)
 
 
-def half_state(model) -> dict:
-    """Copy the model's state dict with floating tensors in fp16 (halves the shipped file)."""
-    return {k: (v.detach().half() if v.is_floating_point() else v.detach()).clone()
-            for k, v in model.state_dict().items()}
-
-
 @task(params=TrainContourParams, inputs=("data",), optional=("init",), outputs=("weights.pt", "metrics.json"),
       libraries=("torch", "numpy", "opencv-contrib-python-headless"))
 def train_contour(ctx: TaskContext, params: TrainContourParams, data: Path, init: Path | None = None) -> None:
@@ -180,7 +174,7 @@ def train_contour(ctx: TaskContext, params: TrainContourParams, data: Path, init
 
     t_start = time.perf_counter()
     data = Path(data)
-    from tasks.common.lr_schedule import warmup_cosine
+    from tasks.common.training import fit
     from tasks.common.torch_model import torch_threads
 
     torch.set_num_threads(torch_threads())
@@ -212,13 +206,8 @@ def train_contour(ctx: TaskContext, params: TrainContourParams, data: Path, init
         print(f"fine-tuning from {init}", flush=True)
     model = model.to(memory_format=torch.channels_last)
     opt = torch.optim.AdamW(model.parameters(), lr=params.lr, weight_decay=params.weight_decay)
-    sched = warmup_cosine(opt, params.steps, params.warmup)
-    curve: list[dict[str, Any]] = []
-    best: dict[str, Any] = {"f1": -1.0, "step": -1, "state": None, "scores": None}
-    window: list[float] = []
-    val_seconds = 0.0
-    t_train = time.perf_counter()
-    for step in ctx.progress(range(params.steps), label="train"):
+
+    def loss_at(step: int):
         if can_restroke and step % params.restroke_every == params.restroke_every - 1:
             restroke(train_a, rng)
         rgb, mask, target = (torch.from_numpy(np.ascontiguousarray(a)) for a in
@@ -226,35 +215,17 @@ def train_contour(ctx: TaskContext, params: TrainContourParams, data: Path, init
         x = torch.cat([rgb / 127.5 - 1.0, mask], dim=1).contiguous(memory_format=torch.channels_last)
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=params.bf16):
             logit = model(x)
-        loss = contour_loss(logit, target, mask, params.pos_weight, params.dice)
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-        sched.step()
-        window.append(loss.item())
-        last = step + 1 == params.steps
-        if (step + 1) % params.eval_every == 0 or last:
-            point = {"step": step + 1, "loss": sum(window) / len(window), "lr": opt.param_groups[0]["lr"],
-                     "seconds": round(time.perf_counter() - t_train, 2)}
-            window = []
-            if val_a is not None:
-                t_val = time.perf_counter()
-                sc = validate(model, val_a)
-                val_seconds += time.perf_counter() - t_val
-                point["val_f1"] = sc["f1"]
-                if sc["f1"] > best["f1"]:
-                    best.update(f1=sc["f1"], step=step + 1, state=half_state(model), scores=sc)
-            curve.append(point)
-            print(json.dumps(point), flush=True)
-    train_seconds = time.perf_counter() - t_train - val_seconds
-    if best["state"] is None:  # no validation set: keep the last weights
-        best.update(step=params.steps, state=half_state(model))
+        return contour_loss(logit, target, mask, params.pos_weight, params.dice)
 
-    torch.save({"format": FORMAT, "config": model.config, "state_dict": best["state"]}, ctx.out / "weights.pt")
+    done = fit(model, opt, params.steps, params.warmup, params.eval_every, loss_at,
+               (lambda: validate(model, val_a)) if val_a is not None else None, lambda sc: (sc["f1"],),
+               ctx.progress)
+    train_seconds, val_seconds = done.train_seconds, done.val_seconds
+    torch.save({"format": FORMAT, "config": model.config, "state_dict": done.state}, ctx.out / "weights.pt")
     doc = {
         "format": FORMAT, "config": model.config, "parameters": n_parameters(model),
         "train_samples": len(train_s), "val_samples": [str(p.relative_to(data)) for p in val_s],
-        "init": init is not None, "best_step": best["step"], "val": best["scores"], "curve": curve,
+        "init": init is not None, "best_step": done.step, "val": done.scores, "curve": done.curve,
         "train_seconds": round(train_seconds, 2), "val_seconds": round(val_seconds, 2),
         "steps_per_second": round(params.steps / train_seconds, 4),
         "seconds": round(time.perf_counter() - t_start, 2), "threads": torch.get_num_threads(),

@@ -252,12 +252,6 @@ def validate(model, arrays: dict[str, Any]) -> dict[str, Any]:
             "max_px": round(float(err.max()), 3), "confidence": round(float(conf.mean()), 4)}
 
 
-def half_state(model) -> dict:
-    """Copy the model's state dict with floating tensors in fp16 (halves the shipped file)."""
-    return {k: (v.detach().half() if v.is_floating_point() else v.detach()).clone()
-            for k, v in model.state_dict().items()}
-
-
 @task(params=TrainKeypointsParams, inputs=("data",), outputs=("weights.pt", "metrics.json"),
       libraries=("torch", "numpy", "opencv-contrib-python-headless"))
 def train_keypoints(ctx: TaskContext, params: TrainKeypointsParams, data: Path) -> None:
@@ -266,7 +260,7 @@ def train_keypoints(ctx: TaskContext, params: TrainKeypointsParams, data: Path) 
     import numpy as np
     import torch
 
-    from tasks.common.lr_schedule import warmup_cosine
+    from tasks.common.training import fit
     from tasks.common.torch_model import torch_threads
     from tasks.image.keypoint_net import build, n_parameters
 
@@ -292,45 +286,22 @@ def train_keypoints(ctx: TaskContext, params: TrainKeypointsParams, data: Path) 
 
     model = build(size=params.size, stride=params.stride, width=params.width, joints=len(JOINT_NAMES))
     opt = torch.optim.AdamW(model.parameters(), lr=params.lr, weight_decay=params.weight_decay)
-    sched = warmup_cosine(opt, params.steps, params.warmup)
-    curve: list[dict[str, Any]] = []
-    best: dict[str, Any] = {"key": None, "step": -1, "state": None, "scores": None}
-    window: list[float] = []
-    val_seconds = 0.0
-    t_train = time.perf_counter()
     n = len(train_s)
-    for step in ctx.progress(range(params.steps), label="train"):
+
+    def loss_at(step: int):
         x, t = make_batch(train_a, rng.integers(0, n, params.batch), params, rng)
-        loss = heatmap_loss(model(torch.from_numpy(x)), torch.from_numpy(t))
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-        sched.step()
-        window.append(loss.item())
-        last = step + 1 == params.steps
-        if (step + 1) % params.eval_every == 0 or last:
-            point: dict[str, Any] = {"step": step + 1, "loss": round(sum(window) / len(window), 5),
-                                     "lr": opt.param_groups[0]["lr"], "seconds": round(time.perf_counter() - t_train, 2)}
-            window = []
-            if val_a is not None:
-                t_val = time.perf_counter()
-                sc = validate(model, val_a)
-                val_seconds += time.perf_counter() - t_val
-                point.update({f"val_{k}": v for k, v in sc.items()})
-                key = (-sc["mean_px"],)
-                if best["key"] is None or key > best["key"]:
-                    best.update(key=key, step=step + 1, state=half_state(model), scores=sc)
-            curve.append(point)
-            print(json.dumps(point), flush=True)
-    train_seconds = time.perf_counter() - t_train - val_seconds
-    if best["state"] is None:  # no validation set: keep the last weights
-        best.update(step=params.steps, state=half_state(model))
-    torch.save({"format": FORMAT, "config": model.config, "state_dict": best["state"]}, ctx.out / "weights.pt")
+        return heatmap_loss(model(torch.from_numpy(x)), torch.from_numpy(t))
+
+    done = fit(model, opt, params.steps, params.warmup, params.eval_every, loss_at,
+               (lambda: validate(model, val_a)) if val_a is not None else None,
+               lambda sc: (-sc["mean_px"],), ctx.progress)
+    train_seconds, val_seconds = done.train_seconds, done.val_seconds
+    torch.save({"format": FORMAT, "config": model.config, "state_dict": done.state}, ctx.out / "weights.pt")
     doc = {
         "format": FORMAT, "config": model.config, "parameters": n_parameters(model),
         "train_samples": len(train_s), "train_kinds": kinds,
         "val_samples": [str(p.relative_to(data)) for p in val_s],
-        "best_step": best["step"], "val": best["scores"], "curve": curve,
+        "best_step": done.step, "val": done.scores, "curve": done.curve,
         "load_seconds": round(t_loaded - t_start, 2), "train_seconds": round(train_seconds, 2),
         "val_seconds": round(val_seconds, 2), "steps_per_second": round(params.steps / train_seconds, 4),
         "seconds": round(time.perf_counter() - t_start, 2), "threads": torch.get_num_threads(),

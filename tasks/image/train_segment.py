@@ -209,19 +209,13 @@ def validate(model, arrays: dict[str, Any], size: int) -> dict[str, float]:
             "iou_worst": round(float(np.min(ious)), 5)}
 
 
-def half_state(model) -> dict:
-    """Copy the model's state dict with floating tensors in fp16 (halves the shipped file)."""
-    return {k: (v.detach().half() if v.is_floating_point() else v.detach()).clone()
-            for k, v in model.state_dict().items()}
-
-
 def train(params: TrainSegmentParams, samples: list[Path], out: Path, progress=None) -> dict[str, Any]:
     """Train on `samples` (synth_photos seed directories); write out/weights.pt; return the metrics document."""
 
     import numpy as np
     import torch
 
-    from tasks.common.lr_schedule import warmup_cosine
+    from tasks.common.training import fit
     from tasks.common.torch_model import torch_threads
     from tasks.image.segment_unet import build, n_parameters
 
@@ -247,47 +241,23 @@ def train(params: TrainSegmentParams, samples: list[Path], out: Path, progress=N
 
     model = build(size=params.size, width=params.width)
     opt = torch.optim.AdamW(model.parameters(), lr=params.lr, weight_decay=params.weight_decay)
-    sched = warmup_cosine(opt, params.steps, params.warmup)
-    curve: list[dict[str, Any]] = []
-    best: dict[str, Any] = {"key": None, "step": -1, "state": None, "scores": None}
-    window: list[float] = []
-    val_seconds = 0.0
-    t_train = time.perf_counter()
     n = len(train_s)
-    steps = range(params.steps) if progress is None else progress(range(params.steps), label="train")
-    for step in steps:
+
+    def loss_at(step: int):
         x, t = make_batch(train_a, rng.integers(0, n, params.batch), params, rng)
-        loss = seg_loss(model(torch.from_numpy(x)), torch.from_numpy(t), params.dice)
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-        sched.step()
-        window.append(loss.item())
-        last = step + 1 == params.steps
-        if (step + 1) % params.eval_every == 0 or last:
-            point: dict[str, Any] = {"step": step + 1, "loss": round(sum(window) / len(window), 5),
-                                     "lr": opt.param_groups[0]["lr"], "seconds": round(time.perf_counter() - t_train, 2)}
-            window = []
-            if val_a is not None:
-                t_val = time.perf_counter()
-                sc = validate(model, val_a, params.size)
-                val_seconds += time.perf_counter() - t_val
-                point.update({f"val_{k}": v for k, v in sc.items()})
-                key = (sc["iou_mean"], sc["iou_median"])
-                if best["key"] is None or key > best["key"]:
-                    best.update(key=key, step=step + 1, state=half_state(model), scores=sc)
-            curve.append(point)
-            print(json.dumps(point), flush=True)
-    train_seconds = time.perf_counter() - t_train - val_seconds
-    if best["state"] is None:  # no validation set: keep the last weights
-        best.update(step=params.steps, state=half_state(model))
+        return seg_loss(model(torch.from_numpy(x)), torch.from_numpy(t), params.dice)
+
+    done = fit(model, opt, params.steps, params.warmup, params.eval_every, loss_at,
+               (lambda: validate(model, val_a, params.size)) if val_a is not None else None,
+               lambda sc: (sc["iou_mean"], sc["iou_median"]), progress)
+    train_seconds, val_seconds = done.train_seconds, done.val_seconds
     out.mkdir(parents=True, exist_ok=True)
-    torch.save({"format": FORMAT, "config": model.config, "state_dict": best["state"]}, out / "weights.pt")
+    torch.save({"format": FORMAT, "config": model.config, "state_dict": done.state}, out / "weights.pt")
     return {
         "format": FORMAT, "config": model.config, "parameters": n_parameters(model),
         "train_samples": len(train_s), "train_kinds": kinds,
         "val_samples": [p.name for p in val_s],
-        "best_step": best["step"], "val": best["scores"], "curve": curve,
+        "best_step": done.step, "val": done.scores, "curve": done.curve,
         "load_seconds": round(t_loaded - t_start, 2), "train_seconds": round(train_seconds, 2),
         "val_seconds": round(val_seconds, 2), "steps_per_second": round(params.steps / train_seconds, 4),
         "seconds": round(time.perf_counter() - t_start, 2), "threads": torch.get_num_threads(),
