@@ -56,6 +56,7 @@ bench: $(STAMP)
 	$(PY) -m tests.bench.run
 	$(PY) -m tests.bench.animate
 	$(PY) -m tests.bench.timing
+	$(PY) -m tests.bench.clip
 
 # Reproduce the shipped contour-detector weights (synthetic data -> train -> evaluate, all cached).
 weights: $(STAMP)

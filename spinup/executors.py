@@ -88,7 +88,7 @@ class LocalExecutor:
             raise UsageError(f"-j {jobs}: expected at least 1 worker")
         import os
 
-        self.jobs = jobs
+        self.jobs = self.slots = jobs  # slots: how many specs the scheduler keeps in flight
         self.runtime = runtime_settings(device, max(1, (os.cpu_count() or 1) // jobs))
         self._pool: cf.ProcessPoolExecutor | None = None
         self._events = None
@@ -141,6 +141,7 @@ class DaskExecutor:
         except ImportError:
             raise UsageError("--executor dask needs the dask extra: pip install 'spinup[dask]'") from None
         self._cluster = None
+        self.slots = None if address else workers  # a remote cluster schedules its own queue
         if address:
             self.client = Client(address, timeout="10s")
         else:

@@ -134,7 +134,12 @@ class Scheduler:
         return done
 
     def _dispatch(self, waiting: list[Node], done: dict[str, Outcome], running: dict, stop: bool) -> list[Node]:
-        """Resolve every node whose inputs are settled: a hit, a skip, or a submission."""
+        """Resolve every node whose inputs are settled: a hit, a skip, or a submission.
+
+        At most the executor's `slots` run at once, taken in `waiting`'s order: the targets' depth-first
+        dependency order, so the first target's chain (its character, then its first clip) goes before
+        the next character's first task, and a finished upstream task's consumer jumps the queue."""
+        slots = getattr(self.executor, "slots", None)
         still = []
         for node in waiting:
             ups = [done.get(u.id) for u in node.upstream()]
@@ -152,6 +157,8 @@ class Scheduler:
                                            params=params, inputs=digests))
             elif stop:
                 self._finish(done, Outcome(node, "skipped", key, error="an earlier task failed"))
+            elif slots is not None and len(running) >= slots:
+                still.append(node)  # every worker is busy: wait, so a higher-priority node can go first later
             else:
                 spec = self.planner.spec(node, key, digests, params, done)
                 self.on_event({"event": "start", "task": node.task, "target": node.target, "key": key})

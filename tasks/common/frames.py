@@ -81,17 +81,23 @@ def read_frame(directory: Path, i: int, depth_scale: float | None = None) -> Fra
     d = Path(directory)
     if depth_scale is None:
         depth_scale = float(read_index(d).get("depth_scale", 1.0))
-    bgra = _read(d / frame_name(i, "color"), cv2.IMREAD_UNCHANGED)
-    if bgra.ndim != 3 or bgra.shape[2] != 4:
-        raise InputError(f"frames: {frame_name(i, 'color')} has shape {bgra.shape}, expected RGBA")
+    color, mask = read_color(d, i)
     pos = _read(d / frame_name(i, "pos"), cv2.IMREAD_UNCHANGED)[..., ::-1]
     edge = _read(d / frame_name(i, "edge"), cv2.IMREAD_GRAYSCALE)
     depth = _read(d / frame_name(i, "depth"), cv2.IMREAD_UNCHANGED)
-    return Frame(
-        color=np.ascontiguousarray(bgra[..., 2::-1]), mask=bgra[..., 3] > 127,
-        pos=(pos[..., :2].astype(np.float32) / _U16), edge=edge > 127,
-        depth=depth.astype(np.float32) / depth_scale,
-    )
+    return Frame(color=color, mask=mask, pos=(pos[..., :2].astype(np.float32) / _U16), edge=edge > 127,
+                 depth=depth.astype(np.float32) / depth_scale)
+
+
+def read_color(directory: Path, i: int) -> tuple[np.ndarray, np.ndarray]:
+    """Read only frame i's colour F (S, S, 3) uint8 and mask (S, S) bool."""
+    import cv2
+    import numpy as np
+
+    bgra = _read(Path(directory) / frame_name(i, "color"), cv2.IMREAD_UNCHANGED)
+    if bgra.ndim != 3 or bgra.shape[2] != 4:
+        raise InputError(f"frames: {frame_name(i, 'color')} has shape {bgra.shape}, expected RGBA")
+    return np.ascontiguousarray(bgra[..., 2::-1]), bgra[..., 3] > 127
 
 
 def write_index(out: Path, count: int, size: int, fps: float, **extra) -> None:
@@ -122,10 +128,28 @@ def on_white(frame: Frame) -> np.ndarray:
 
 
 def write_gif(path: Path, frames: list, fps: float, size: int | None = None) -> None:
-    """Write (H, W, 3) uint8 frames as a looping GIF (optionally resized to height `size`)."""
+    """Write (H, W, 3) uint8 frames as a looping GIF (optionally resized to height `size`).
+
+    One 256-colour palette serves the whole clip (median cut over up to 8 frames spread through it,
+    no dithering): a colour keeps its index from frame to frame, so flat areas do not shimmer."""
+    import numpy as np
     from PIL import Image
 
-    ims = [Image.fromarray(f) for f in frames]
-    if size:
-        ims = [im.resize((round(im.width * size / im.height), size), Image.LANCZOS) for im in ims]
-    ims[0].save(path, save_all=True, append_images=ims[1:], duration=max(20, round(1000 / fps)), loop=0)
+    frames = [resize_to_height(f, size) for f in frames] if size else list(frames)
+    pick = np.linspace(0, len(frames) - 1, min(len(frames), 8)).round().astype(int)
+    mosaic = Image.fromarray(np.concatenate([frames[i] for i in pick], 0))
+    palette = mosaic.quantize(256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+    ims = [Image.fromarray(f).quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
+    ims[0].save(path, save_all=True, append_images=ims[1:], duration=max(20, round(1000 / fps)), loop=0,
+                optimize=False)
+
+
+def resize_to_height(img: np.ndarray, size: int) -> np.ndarray:
+    """(H, W, C) uint8 → (size, round(W·size/H), C): area averaging when shrinking, Lanczos when growing."""
+    import cv2
+
+    h, w = img.shape[:2]
+    if h == size:
+        return img
+    interp = cv2.INTER_AREA if size < h else cv2.INTER_LANCZOS4
+    return cv2.resize(img, (max(1, round(w * size / h)), size), interpolation=interp)

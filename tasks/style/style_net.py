@@ -58,6 +58,24 @@ def pick_device(value: str | None = None) -> str:
     return v
 
 
+@functools.cache
+def bf16_native() -> bool:
+    """Return whether this CPU computes bfloat16 natively (AMX or avx512_bf16); torch emulates it otherwise."""
+    import torch
+
+    try:
+        return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    except (AttributeError, RuntimeError):
+        return False
+
+
+def warn_bf16(warn, bf16: bool) -> None:
+    """Call `warn(message)` when bf16 autocast is asked for on a CPU that only emulates it."""
+    if bf16 and pick_device() == "cpu" and not bf16_native():
+        warn("bf16 = true on a CPU without native bfloat16 (no AMX / avx512_bf16): the network passes run "
+             "7-10x slower than fp32 here; expected bf16 = false on this machine")
+
+
 def ric_grid(h: int, w: int):  # -> torch.Tensor (1, 9·h, w, 2)
     """grid_sample grid (align_corners=True) of the 9 RIC taps of every pixel of an h × w map.
 
@@ -312,6 +330,17 @@ def build(**config: Any):  # -> torch.nn.Module
     model.config = {**cfg, "widths": list(cfg["widths"])}
     model.multiple = 4
     return model
+
+
+def receptive_radius(config: dict) -> int:
+    """Pixels from an output pixel to the farthest input pixel it depends on, for a build() config (+4 for the
+    nearest-neighbour upsampling's offset)."""
+    cfg = {**DEFAULTS, **config}
+    ko = 3 if cfg["ric"] != "none" else int(cfg["k_outer"])
+    full = 2 * (ko // 2) + 1 + 1 + int(cfg["smoothers"])  # stem, down1's conv, up2, outer, smoothers
+    half = 1 + 1 + (1 if cfg["ric"] != "none" else 0)  # down2's conv, up1 (+ down1's conv after max-pool)
+    quarter = 2 * int(cfg["blocks"]) + (1 if cfg["ric"] != "none" else 0)
+    return full + 2 * half + 4 * quarter + 4
 
 
 def ric_conv(cin: int, cout: int, rank: int = 0):  # -> torch.nn.Module

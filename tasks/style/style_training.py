@@ -28,7 +28,7 @@ TRAIN_DEFAULTS: dict[str, Any] = dict(
     steps=1500, batch=40, patch=32, lr=4e-4, beta1=0.9, beta2=0.999, weight_decay=1e-5,
     w_l1=4.0, w_adv=0.0, w_perc=0.0, perceptual="none", disc_width=12, disc_layers=2,
     eval_every=50, patience=6, min_delta=1e-3, holdout=0.06, tile=64, val_patches=64,
-    rot90=False, bf16=True, seed=0,
+    rot90=False, bf16=False, schedule="constant", warmup=0.05, seed=0,
 )
 
 
@@ -141,6 +141,7 @@ def train_patches(net_config: dict, x: np.ndarray, y: np.ndarray, centres: np.nd
 
     from tasks.style.style_net import build, discriminator, n_parameters, perceptual_features, pick_device
     from tasks.common.torch_model import torch_threads
+    from tasks.common.training import warmup_cosine
 
     s = {**TRAIN_DEFAULTS, **settings}
     unknown = set(settings) - set(TRAIN_DEFAULTS)
@@ -168,6 +169,7 @@ def train_patches(net_config: dict, x: np.ndarray, y: np.ndarray, centres: np.nd
 
     model = build(**net_config).to(device=device, memory_format=cl)
     opt = torch.optim.Adam(model.parameters(), lr=s["lr"], betas=(s["beta1"], s["beta2"]), weight_decay=s["weight_decay"])
+    sched = warmup_cosine(opt, int(s["steps"]), float(s["warmup"])) if s["schedule"] == "cosine" else None
     disc = d_opt = None
     if s["w_adv"] > 0:
         disc = discriminator(s["disc_width"], s["disc_layers"]).to(device=device, memory_format=cl)
@@ -224,6 +226,8 @@ def train_patches(net_config: dict, x: np.ndarray, y: np.ndarray, centres: np.nd
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
+        if sched is not None:
+            sched.step()
         if disc is not None:
             with torch.autocast(**amp):
                 d_loss = 0.5 * (((disc(by).float() - 1) ** 2).mean() + (disc(out.detach()).float() ** 2).mean())
@@ -282,34 +286,62 @@ def prepare_for_inference(model):
     return model.to(device=pick_device(), memory_format=torch.channels_last)
 
 
-def infer(model, x: np.ndarray, batch: int = 2, bf16: bool = True) -> np.ndarray:
+def infer(model, x: np.ndarray, batch: int = 2, bf16: bool = False, crop: int | None = None) -> np.ndarray:
     """Run a (fused, eval) U-Net on full frames: (B, C, H, W) or (C, H, W) float32 → (B, 3, H, W) / (3, H, W) float32.
 
     Frames are padded to a multiple of 4 (RGB by edge replication, mask and pos by zeros) and sent
-    `batch` at a time; bf16 autocast on CPUs with AMX runs ~2× faster than fp32 at ~0.4/255 error."""
+    `batch` at a time; bf16 autocast runs ~2× faster than fp32 at ~0.4/255 error on CPUs with AMX, 7-10×
+    slower on CPUs without native bf16 (AVX2 only). With `crop` (pixels) a batch runs only on the box
+    of its masks (channel 3) grown by the net's receptive radius plus `crop`, on the 4-pixel grid:
+    inside the box the output is the full frame's (a plain conv net sees nothing farther); outside it
+    is the input RGB. RIC nets depend on the frame's centre, so they always run on full frames."""
     import numpy as np
     import torch
 
     from tasks.common.torch_model import torch_threads
+    from tasks.style.style_net import receptive_radius
 
     single = x.ndim == 3
     xs = x[None] if single else x
     n, c, h, w = xs.shape
     m = getattr(model, "multiple", 4)
-    ph, pw = -h % m, -w % m
-    if ph or pw:
-        rgb = np.pad(xs[:, :3], ((0, 0), (0, 0), (0, ph), (0, pw)), mode="edge")
-        rest = np.pad(xs[:, 3:], ((0, 0), (0, 0), (0, ph), (0, pw)))
-        xs = np.concatenate([rgb, rest], 1)
+    cfg = getattr(model, "config", {})
+    reach = None if crop is None or cfg.get("ric", "none") != "none" else receptive_radius(cfg) + int(crop)
     dev = next(model.parameters()).device
     torch.set_num_threads(torch_threads())
-    outs = []
+    out = np.clip(xs[:, :3], -1.0, 1.0).astype(np.float32)
     with torch.inference_mode(), torch.autocast(device_type=dev.type, dtype=torch.bfloat16, enabled=bf16):
         for i in range(0, n, max(1, batch)):
-            xb = torch.from_numpy(np.ascontiguousarray(xs[i:i + batch], np.float32)).to(dev)
-            outs.append(model(xb.contiguous(memory_format=torch.channels_last)).float().cpu().numpy())
-    out = np.concatenate(outs)[:, :, :h, :w]
+            xb = xs[i:i + batch]
+            y0, y1, x0, x1 = _window(xb[:, 3] > 0.5, reach, m)
+            if y1 <= y0:
+                continue  # no mask in these frames: nothing the crop would keep
+            win = xb[:, :, y0:y1, x0:x1]
+            ph, pw = -win.shape[2] % m, -win.shape[3] % m
+            if ph or pw:
+                rgb = np.pad(win[:, :3], ((0, 0), (0, 0), (0, ph), (0, pw)), mode="edge")
+                rest = np.pad(win[:, 3:], ((0, 0), (0, 0), (0, ph), (0, pw)))
+                win = np.concatenate([rgb, rest], 1)
+            t = torch.from_numpy(np.ascontiguousarray(win, np.float32)).to(dev)
+            y = model(t.contiguous(memory_format=torch.channels_last)).float().cpu().numpy()
+            out[i:i + batch, :, y0:y1, x0:x1] = y[:, :, :y1 - y0, :x1 - x0]
     return out[0] if single else out
+
+
+def _window(masks: np.ndarray, reach: int | None, m: int) -> tuple[int, int, int, int]:
+    """Rows y0:y1 and cols x0:x1 of (B, H, W) masks' box grown by `reach` (None: the whole frame), starts on
+    the `m` grid; an empty box when `reach` is set and no mask pixel is on."""
+    import numpy as np
+
+    h, w = masks.shape[1:]
+    if reach is None:
+        return 0, h, 0, w
+    any_ = masks.any(0)
+    rows, cols = np.flatnonzero(any_.any(1)), np.flatnonzero(any_.any(0))
+    if not len(rows):
+        return 0, 0, 0, 0
+    y0, x0 = max(0, rows[0] - reach) // m * m, max(0, cols[0] - reach) // m * m
+    return int(y0), int(min(h, rows[-1] + 1 + reach)), int(x0), int(min(w, cols[-1] + 1 + reach))
 
 
 def save_weights(path, model, **extra: Any) -> None:

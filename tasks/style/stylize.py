@@ -19,21 +19,29 @@ class StylizeParams(Params):
     """Inference settings."""
 
     batch: int = Field(2, ge=1, description="frames per network pass, count")
-    bf16: bool = Field(True, description="bfloat16 autocast for the network passes (~2x faster on AMX CPUs), flag")
+    bf16: bool = Field(False, description="bfloat16 autocast for the network passes (~2x faster with AMX, 7-10x slower "
+                                           "without native bf16), flag")
+    crop: bool = Field(True, description="run the nets on the box of each batch's masks grown by their receptive "
+                       "radius (the same pixels under the alpha; outside it O' is F), flag")
     alpha_grow: int = Field(0, ge=0, description="dilate the frame mask by this much for the alpha of O (strokes "
                                                   "overhang the silhouette), pixels")
 
 
-def stylize_frames(tex, outl, frames: list, bf16: bool = True, batch: int = 2):
-    """Run both nets on a list of tasks.common.frames.Frame; returns (O' list, O list) of (R, R, 3) uint8."""
+def stylize_frames(tex, outl, frames: list, bf16: bool = False, batch: int = 2, crop: int | None = None):
+    """Run both nets on a list of tasks.common.frames.Frame; returns (O' list, O list) of (R, R, 3) uint8.
+
+    `crop` (pixels beyond the nets' reach, or None for full frames): see tasks.style.style_training.infer."""
     import numpy as np
 
+    from tasks.style.style_net import receptive_radius
     from tasks.style.style_training import infer, outline_input, texture_input, to_uint8
 
     x1 = np.stack([texture_input(f.color, f.mask, f.pos) for f in frames])
-    o1 = to_uint8(infer(tex, x1, batch=batch, bf16=bf16))
+    # U_outline reads O' up to its own reach beyond the box it keeps: O' must be exact that far too
+    crop1 = None if crop is None else crop + receptive_radius(outl.config)
+    o1 = to_uint8(infer(tex, x1, batch=batch, bf16=bf16, crop=crop1))
     x2 = np.stack([outline_input(o, f.edge, f.mask, f.pos) for o, f in zip(o1, frames)])
-    o2 = to_uint8(infer(outl, x2, batch=batch, bf16=bf16))
+    o2 = to_uint8(infer(outl, x2, batch=batch, bf16=bf16, crop=crop))
     return list(o1), list(o2)
 
 
@@ -46,7 +54,10 @@ def stylize(ctx: TaskContext, params: StylizeParams, frames: Path, texture: Path
 
     from tasks.common.frames import read_frame, read_index
     from tasks.common.raster import write_png
+    from tasks.style.style_net import warn_bf16
     from tasks.style.style_training import load_weights
+
+    warn_bf16(ctx.warn, params.bf16)
 
     index = read_index(Path(frames))
     count = int(index["count"])
@@ -58,7 +69,7 @@ def stylize(ctx: TaskContext, params: StylizeParams, frames: Path, texture: Path
     for s in ctx.progress(starts, total=len(starts), label="stylize"):
         ids = list(range(s, min(count, s + params.batch)))
         got = [read_frame(Path(frames), i) for i in ids]
-        o1, o2 = stylize_frames(tex, outl, got, params.bf16, params.batch)
+        o1, o2 = stylize_frames(tex, outl, got, params.bf16, params.batch, params.alpha_grow if params.crop else None)
         for i, f, a, b in zip(ids, got, o1, o2):
             write_png(out / f"{i:04d}_texture.png", a)
             alpha = f.mask.astype(np.uint8) * 255

@@ -7,7 +7,7 @@ Outputs: weights.pt ({"format", "config", "state_dict"}), train.json (settings, 
 early stopping), preview.png (F | O' | I_inpaint side by side).
 
 Defaults were chosen by measurement on synthetic characters (tests/bench/style.py, notes_style.md):
-a narrow U-Net with 3×3 outer convs, L1 only, early stopping on held-out tiles, bf16 autocast.
+a narrow U-Net with 3×3 outer convs, L1 only, early stopping on held-out tiles, fp32 (bf16 autocast is an option for CPUs with native bf16).
 PAPER_TEXTURE holds the authors' settings (RIC everywhere, 7 res blocks, 7×7 outer convs, 4·L1 +
 0.5·adv + 6·perceptual, 3 epochs of batch 40 ≈ 10k steps) for comparison: it runs ~100× slower here.
 """
@@ -55,7 +55,8 @@ class StyleTrainParams(Params):
     holdout: float = Field(0.06, ge=0, lt=0.5, description="tiles held out for early stopping (0 = none), fraction")
     tile: int = Field(64, ge=8, description="side of a hold-out tile, pixels")
     rot90: bool = Field(True, description="rotate each batch by a random multiple of 90°, flag")
-    bf16: bool = Field(True, description="bfloat16 autocast for training and inference passes, flag")
+    bf16: bool = Field(False, description="bfloat16 autocast for training and inference passes (~2x faster with AMX or "
+                       "avx512_bf16, 7-10x slower on CPUs without: see tasks.style.style_net.bf16_native), flag")
 
     def net_config(self, in_channels: int = 6) -> dict:
         """The tasks.style.style_net.build config these params describe."""
@@ -116,7 +117,10 @@ def run_training(ctx: TaskContext, params: StyleTrainParams, x, y, centres, vgg:
     import numpy as np
 
     from tasks.common.raster import write_png
+    from tasks.style.style_net import warn_bf16
     from tasks.style.style_training import infer, prepare_for_inference, save_weights, to_uint8, train_patches
+
+    warn_bf16(ctx.warn, params.bf16)
 
     model, report = train_patches(params.net_config(x.shape[0]), x, y, centres, params.train_settings(),
                                   progress=ctx.progress, vgg_state=vgg_state(params, vgg),

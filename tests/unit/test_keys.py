@@ -47,10 +47,10 @@ def test_code_version_follows_source_and_pins():
 
     closure = source_closure(tdef.module)
     assert "tasks.image.inpaint" in closure and all(m.startswith("tasks") for m in closure)
-    # train_texture imports style_training, which imports style_net: the closure follows that second step
-    closure = source_closure(get_task("train_texture").module)
+    # train_outline imports style_training, which imports style_net: the closure follows that second step
+    closure = source_closure(get_task("train_outline").module)
     assert "tasks.style.style_net" in closure
-    assert "from tasks.style.style_net" not in closure["tasks.style.train_texture"]
+    assert "from tasks.style.style_net" not in closure["tasks.style.train_outline"]
 
 
 PROBE = {  # a hashed package (probe.hashed) inside a package whose other modules do not count (probe.util)
