@@ -45,6 +45,10 @@ class TrainContourParams(Params):
     jitter: float = Field(0.2, ge=0, le=1, description="colour jitter strength: per-channel gain spread, fraction")
     restroke_every: int = Field(
         4, ge=0, description="steps between re-strokings of one training character in a fresh style (0 = never), count")
+    sketchy: float = Field(0.0, ge=0, le=1, description="chance that a re-stroking traces the outline 2-3 times "
+                           "(tasks.synth.contour_strokes.sample_style), fraction")
+    spill: float = Field(0.0, ge=0, le=1, description="chance that a re-stroking colours 2-10 px past the outline, "
+                         "fraction")
     bf16: bool = Field(True, description="bfloat16 autocast for the training passes (AMX CPUs run ~2x faster), flag")
     val_seeds: int = Field(16, ge=0, description="characters held out for model selection, count")
     eval_every: int = Field(50, ge=1, description="steps between validations (and curve points), count")
@@ -85,14 +89,16 @@ def load_arrays(samples: list[Path], sources: bool = False) -> dict[str, np.ndar
     return out
 
 
-def restroke(arrays: dict[str, np.ndarray], rng) -> None:
-    """Redraw one random character of `arrays` in a fresh stroke style, in place (needs load_arrays sources)."""
+def restroke(arrays: dict[str, np.ndarray], rng, sketchy: float = 0.0, spill: float = 0.0) -> None:
+    """Redraw one random character of `arrays` in a fresh stroke style (a re-traced outline with
+    chance `sketchy`, colouring past it with chance `spill`), in place (needs load_arrays sources)."""
     from tasks.synth.contour_strokes import draw_contour_strokes
 
     i = int(rng.integers(len(arrays["mask"])))
     pen = arrays["pen"][i] if "pen" in arrays else None
     arrays["rgb"][i], arrays["mask"][i], arrays["contour"][i] = draw_contour_strokes(
-        arrays["albedo"][i], arrays["silhouette"][i], arrays["edges"][i], rng, pen=pen)
+        arrays["albedo"][i], arrays["silhouette"][i], arrays["edges"][i], rng, pen=pen, sketchy=sketchy,
+        spill=spill)
 
 
 def sample_batch(arrays: dict[str, np.ndarray], n: int, crop: int, jitter: float, rng) -> tuple[Any, Any, Any]:
@@ -209,7 +215,7 @@ def train_contour(ctx: TaskContext, params: TrainContourParams, data: Path, init
 
     def loss_at(step: int):
         if can_restroke and step % params.restroke_every == params.restroke_every - 1:
-            restroke(train_a, rng)
+            restroke(train_a, rng, params.sketchy, params.spill)
         rgb, mask, target = (torch.from_numpy(np.ascontiguousarray(a)) for a in
                              sample_batch(train_a, params.batch, params.crop, params.jitter, rng))
         x = torch.cat([rgb / 127.5 - 1.0, mask], dim=1).contiguous(memory_format=torch.channels_last)

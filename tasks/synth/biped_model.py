@@ -63,8 +63,15 @@ def skeleton(s: dict[str, Any], pose: str = "front") -> dict[str, tuple[float, f
         if pose == "arms_up":
             ang, elb = -_clamp(50 + 25 * s["asym"][2] * 50, 25, 75), -elb * 0.5
         j[f"{side}_shoulder"] = sh
-        j[f"{side}_elbow"] = _limb(sh, sx, ang, fwd, 0.5 * A)
-        j[f"{side}_hand"] = _limb(j[f"{side}_elbow"], sx, ang + elb, fwd, 0.5 * A)
+        cross = s.get("arm_cross", [[0.0] * 3] * 2)[k] if pose == "front" else [0.0] * 3
+        if cross[0]:
+            # The forearm reaches across the front of the body: elbow out and forward, hand in
+            # front of the torso (clear of it by more than the blend, so it stays a separate part).
+            j[f"{side}_elbow"] = _limb(sh, sx, max(ang, 35.0), 30.0, 0.5 * A)
+            j[f"{side}_hand"] = (root[0] + sx * sw * (1.0 - 2.0 * cross[1]), sh[1] - cross[2] * T, _front(s))
+        else:
+            j[f"{side}_elbow"] = _limb(sh, sx, ang, fwd, 0.5 * A)
+            j[f"{side}_hand"] = _limb(j[f"{side}_elbow"], sx, ang + elb, fwd, 0.5 * A)
         hp = (root[0] + sx * hw, root[1], 0.0)
         la, kn, lift = s["leg_angle"][k], s["knee"][k], 0.0
         if pose == "step" and side == "right":
@@ -72,7 +79,19 @@ def skeleton(s: dict[str, Any], pose: str = "front") -> dict[str, tuple[float, f
         j[f"{side}_hip"] = hp
         j[f"{side}_knee"] = _leg(hp, sx, la, lift, 0.5 * L)
         j[f"{side}_foot"] = _leg(j[f"{side}_knee"], sx, la + kn, lift * 0.3, 0.5 * L)
+        lc = s.get("leg_cross", [0.0, 0.0]) if pose == "front" else [0.0, 0.0]
+        if lc[1] and int(lc[0]) == k:
+            # One leg over the other: the foot lands past the other leg, the shin well in front of it.
+            z = 2.4 * s["leg_r"] + s["blend"] + 0.01
+            j[f"{side}_knee"] = (hp[0] - sx * 0.3 * lc[1] * hw, hp[1] - 0.5 * L, z)
+            j[f"{side}_foot"] = (hp[0] - sx * lc[1] * hw * 2.0, hp[1] - L * 0.97, z)
     return j
+
+
+def _front(s: dict[str, Any]) -> float:
+    """Depth (z) at which a hand passes clear in front of the torso, skirt and a hand ball."""
+    reach = max(s["torso_w"], s["torso_w"] * s["torso_d"]) * (1.5 if s["skirt"] == "dress" else 1.1)
+    return reach + 3.0 * max(s["arm_r"] * 1.7, 0.022) + s["blend"] + 0.01
 
 
 def _clamp(x: float, lo: float, hi: float) -> float:

@@ -145,3 +145,26 @@ def sample_character(seed: int) -> dict[str, Any]:
     s["asym"] = [_u(rng, -0.02, 0.02) for _ in range(4)]
     s["textures"] = {w: _texture(rng, w, cols) for w in ("head", "torso", "arm", "leg", "skirt", "hat")}
     return s
+
+
+def sample_occlusion(spec: dict[str, Any], rng, chance: float) -> dict[str, Any]:
+    """Return `spec` posed, with chance `chance`, so that limbs overlap the body in the front view.
+
+    Children draw an arm across the body, a hand on the belly or one leg over the other; the
+    limb's outline inside the silhouette is then an occlusion contour (paper §3.1: it separates
+    overlapping parts), which the plain A/T poses almost never produce. Adds `arm_cross` (per arm
+    [on, across, height]: the hand's fraction of the way to the far side of the torso, and its
+    height below the shoulder in torso lengths) and `leg_cross` ([side, across]: which leg crosses
+    over the other and how far, in hip widths); tasks.synth.biped_model.skeleton reads them."""
+    out = dict(spec)
+    if chance <= 0 or rng.random() >= chance:
+        return out
+    kind = _pick(rng, ["one_arm", "one_arm", "both_arms", "leg", "arm_leg"])
+    arms = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
+    if kind in ("one_arm", "arm_leg", "both_arms"):
+        sides = [0, 1] if kind == "both_arms" else [int(rng.integers(2))]
+        for k in sides:
+            arms[k] = [1.0, _u(rng, 0.3, 1.3), _u(rng, 0.25, 0.85)]
+    out["arm_cross"] = arms
+    out["leg_cross"] = [float(rng.integers(2)), _u(rng, 0.6, 2.2)] if kind in ("leg", "arm_leg") else [0.0, 0.0]
+    return out

@@ -86,18 +86,47 @@ class Style:
     noise: float  # scan noise sigma, 8-bit levels
     blur: float  # scan blur sigma, pixels
     jpeg: int  # JPEG quality, 0 = none
+    passes: int = 1  # times the outline is traced (2-3: a sketchy, re-traced outline), count
+    sketch: float = 0.0  # how far a re-tracing strays from the first line, pixels
+    sketch_pen: bool = False  # the interior pen lines are re-traced too, flag
+    spill: float = 0.0  # how far the colouring runs out past the outline, at most, pixels
 
     def meta(self) -> dict[str, Any]:
-        """Return the style as a JSON-ready dict (floats rounded for stable text)."""
+        """Return the style as a JSON-ready dict (floats rounded for stable text); a single-pass,
+        unspilt style leaves those fields out, so its meta reads as before they existed."""
+        skip = (() if self.passes > 1 else ("passes", "sketch", "sketch_pen")) + (() if self.spill else ("spill",))
         return {k: (round(v, 6) if isinstance(v, float) else list(v) if isinstance(v, tuple) else v)
-                for k, v in self.__dict__.items()}
+                for k, v in self.__dict__.items() if k not in skip}
 
 
-def sample_style(rng: np.random.Generator, resolution: int) -> Style:
-    """Sample a drawing style: stroke width about 1-12 px at 512 px (scaled with `resolution`)."""
+def sample_style(rng: np.random.Generator, resolution: int, sketchy: float = 0.0, spill: float = 0.0) -> Style:
+    """Sample a drawing style: stroke width about 1-12 px at 512 px (scaled with `resolution`);
+    with chance `sketchy` the outline is traced 2-3 times, with chance `spill` the colouring runs
+    out past it (no extra draws when both are 0)."""
+    import dataclasses
+
     import numpy as np
 
     k = resolution / 512
+    style = _sample_single(rng, k)
+    if sketchy > 0 and rng.random() < sketchy:
+        # Re-traced lines are thin (a sketchy child's pencil, garlic's double outline) and stray by
+        # about 1-2.5 line widths, at most 7 px, so the passes sometimes merge and sometimes run apart.
+        width = float(max(style.width * rng.uniform(0.35, 0.8), 0.8 * k))
+        style = dataclasses.replace(style, width=width, passes=int(rng.integers(2, 4)),
+                                    sketch=float(min(rng.uniform(1.0, 2.5) * max(width, 1.5 * k), 7.0 * k)),
+                                    sketch_pen=bool(rng.random() < 0.5))
+    if spill > 0 and rng.random() < spill:
+        # Crayon scribbled over the line (char3's orange past its pencil outline): the outline then
+        # lies inside the mask, not on its edge. No uncoloured band inside the line then.
+        style = dataclasses.replace(style, spill=float(rng.uniform(2.0, 10.0) * k), underfill=0.0)
+    return style
+
+
+def _sample_single(rng: np.random.Generator, k: float) -> Style:
+    """Sample a single-pass style at scale `k` (resolution / 512)."""
+    import numpy as np
+
     r = rng.random()
     color = INKS[rng.integers(len(INKS))] if r < 0.75 else COLOURED[rng.integers(len(COLOURED))]
     medium = ["marker", "pencil", "crayon"][rng.integers(3)]
@@ -200,6 +229,49 @@ def _scan(cv2, np, rng, style: Style, imgs: list[np.ndarray]) -> list[np.ndarray
     return out
 
 
+def _spill(cv2, np, rng, style: Style, albedo: np.ndarray, silhouette: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Let the colouring run out past the silhouette by up to style.spill px, in patches: return
+    the albedo extended outwards with each part's colour and the (H, W) bool spilt band."""
+    h, w = silhouette.shape
+    out, lab = cv2.distanceTransformWithLabels((~silhouette).astype(np.uint8), cv2.DIST_L2, 5,
+                                               labelType=cv2.DIST_LABEL_PIXEL)
+    reach = style.spill * np.clip(0.5 + 0.8 * _noise(cv2, np, rng, (h, w), rng.uniform(30, 90) * h / 512), 0.0, 1.0)
+    band = ~silhouette & (out <= reach)
+    src = np.flatnonzero(silhouette)
+    near = src[np.clip(lab.reshape(-1) - 1, 0, len(src) - 1)]
+    ext = np.where(band[:, :, None], albedo.reshape(-1, 3)[near].reshape(h, w, 3), albedo)
+    return ext, band
+
+
+def _retrace(cv2, np, rng, style: Style, edges: np.ndarray, lines: np.ndarray, gx, gy,
+             shape_a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Trace `lines` style.passes - 1 more times, each straying up to style.sketch px from the first
+    line and covering part of it; return the combined coverage (H, W) float and the (H, W) bool
+    pixels a re-traced contour line covers (they are contour even off the first pass's footprint)."""
+    h, w = edges.shape
+    k = h / 512
+    dist, lab = cv2.distanceTransformWithLabels((~lines).astype(np.uint8), cv2.DIST_L2, 5,
+                                                labelType=cv2.DIST_LABEL_PIXEL)
+    src = np.flatnonzero(lines)
+    is_edge = edges.reshape(-1)[src]
+    retraced = np.zeros((h, w), bool)
+    for _ in range(style.passes - 1):
+        cell = rng.uniform(15, 60) * k  # a re-tracing drifts off and back within a few centimetres
+        dx = style.wobble * _noise(cv2, np, rng, (h, w), style.wobble_cell) + style.sketch * _noise(cv2, np, rng, (h, w), cell)
+        dy = style.wobble * _noise(cv2, np, rng, (h, w), style.wobble_cell) + style.sketch * _noise(cv2, np, rng, (h, w), cell)
+        mx, my = gx + dx, gy + dy
+        dw = cv2.remap(dist, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        radius = 0.5 * style.width * (1.0 + style.pressure * _noise(cv2, np, rng, (h, w), style.pressure_cell))
+        lift = _noise(cv2, np, rng, (h, w), 2 * style.pressure_cell)
+        radius = np.where(lift > np.quantile(lift, rng.uniform(0.5, 0.95)), 0.0, np.maximum(radius, 0.4))
+        sa = np.clip(radius - dw + 0.5, 0.0, 1.0)
+        near = np.clip(cv2.remap(lab.astype(np.float32), mx, my, cv2.INTER_NEAREST).astype(np.int64) - 1, 0,
+                       len(src) - 1)
+        retraced |= (sa >= 0.5) & is_edge[near].reshape(h, w)
+        shape_a = np.maximum(shape_a, sa)
+    return shape_a, retraced
+
+
 @dataclass
 class Sheet:
     """A drawn sheet: (H, W, 3) uint8 drawing and clean (no strokes), (H, W) bool mask and contour."""
@@ -227,10 +299,13 @@ def stroke_sheet(albedo: np.ndarray, silhouette: np.ndarray, edges: np.ndarray, 
     h, w = silhouette.shape
     style = style or sample_style(rng, h)
     sheet = paper_sheet(rng, style, (h, w)) if paper is None else np.asarray(paper, np.float32)
-    clean = _fill(cv2, np, rng, style, albedo, silhouette, sheet)
+    spilt = np.zeros_like(silhouette)
+    if style.spill > 0:
+        albedo, spilt = _spill(cv2, np, rng, style, albedo, silhouette)
+    clean = _fill(cv2, np, rng, style, albedo, silhouette | spilt, sheet)
     if not edges.any():
         d_img, c_img = _scan(cv2, np, rng, style, [clean, clean]) if scan else (clean, clean)
-        return Sheet(d_img, c_img, silhouette.copy(), np.zeros_like(silhouette))
+        return Sheet(d_img, c_img, silhouette | spilt, np.zeros_like(silhouette))
     lines = edges if pen is None or not pen.any() else edges | pen
     dist, lab = cv2.distanceTransformWithLabels((~lines).astype(np.uint8), cv2.DIST_L2, 5,
                                                 labelType=cv2.DIST_LABEL_PIXEL)
@@ -248,6 +323,11 @@ def stroke_sheet(albedo: np.ndarray, silhouette: np.ndarray, edges: np.ndarray, 
         radius = np.where(lift > np.quantile(lift, 1 - style.gaps), 0.0, radius)
     shape_a = np.clip(radius - dw + 0.5, 0.0, 1.0)
     foot = shape_a >= 0.5
+    retraced = np.zeros((h, w), bool)
+    if style.passes > 1:
+        shape_a, retraced = _retrace(cv2, np, rng, style, edges, lines if style.sketch_pen else edges, gx, gy,
+                                     shape_a)
+        foot = shape_a >= 0.5
     op = np.clip(style.opacity * (1.0 + 0.08 * _noise(cv2, np, rng, (h, w), 50 * h / 512)), 0.3, 1.0)
     if style.medium != "marker":
         grain = rng.random((h, w)).astype(np.float32)
@@ -263,14 +343,17 @@ def stroke_sheet(albedo: np.ndarray, silhouette: np.ndarray, edges: np.ndarray, 
         col = np.where(part_col.max(-1, keepdims=True) > 235, col, part_col * 0.45)
     drawn = clean * (1.0 - alpha * (1.0 - col / 255.0))
     d_img, c_img = _scan(cv2, np, rng, style, [drawn, clean]) if scan else (drawn, clean)
-    contour = foot if lines is edges else foot & edges.reshape(-1)[near].reshape(h, w)
-    return Sheet(d_img, c_img, silhouette | foot, contour)
+    contour = foot if lines is edges else foot & (edges.reshape(-1)[near].reshape(h, w) | retraced)
+    return Sheet(d_img, c_img, silhouette | foot | spilt, contour)
 
 
 def draw_contour_strokes(albedo: np.ndarray, silhouette: np.ndarray, edges: np.ndarray, rng: np.random.Generator,
-                         pen: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Draw a fresh random style: (H, W, 3) albedo on white + (H, W) silhouette + (H, W) centre lines E
-    (+ optional (H, W) interior pen lines, unlabelled) -> (H, W, 3) uint8 drawing, (H, W) bool mask M,
-    (H, W) bool contour label M_c."""
-    s = stroke_sheet(albedo, silhouette, edges, rng, pen=pen)
+                         pen: np.ndarray | None = None, sketchy: float = 0.0, spill: float = 0.0
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Draw a fresh random style (re-traced outline with chance `sketchy`, colouring past it with
+    chance `spill`): (H, W, 3) albedo on white
+    + (H, W) silhouette + (H, W) centre lines E (+ optional (H, W) interior pen lines, unlabelled)
+    -> (H, W, 3) uint8 drawing, (H, W) bool mask M, (H, W) bool contour label M_c."""
+    s = stroke_sheet(albedo, silhouette, edges, rng, sample_style(rng, silhouette.shape[0], sketchy, spill),
+                     pen=pen)
     return s.drawing, s.mask, s.contour

@@ -58,6 +58,13 @@ class SynthBipedsParams(Params):
     )
     pen: float = Field(0.85, ge=0.0, le=1.0, description="chance that a character gets interior linework drawn "
                        "with the outline's pen (faces, seams, belts...; 0 = the data before issue 12), fraction")
+    occlude: float = Field(0.0, ge=0.0, le=1.0, description="chance that a character is posed with a forearm across "
+                           "the body or a leg over the other (occlusion contours inside the silhouette; 0 = as "
+                           "before), fraction")
+    sketchy: float = Field(0.0, ge=0.0, le=1.0, description="chance that a character's outline is traced 2-3 "
+                           "times with a thin, straying line (0 = as before), fraction")
+    spill: float = Field(0.0, ge=0.0, le=1.0, description="chance that a character's colouring runs 2-10 px out "
+                         "past its outline, so the outline lies inside the mask (0 = as before), fraction")
 
 
 def _rng(seed: int, *key: int) -> np.random.Generator:
@@ -117,14 +124,16 @@ def synth_one(out: Path, seed: int, p: SynthBipedsParams) -> None:
     import numpy as np
 
     from tasks.synth.biped_model import primitives
-    from tasks.synth.biped_spec import sample_character
+    from tasks.synth.biped_spec import sample_character, sample_occlusion
     from tasks.synth.contour_strokes import sample_style
     from tasks.synth.sdf_render import mesh, view_meta, write_ply
 
     out.mkdir(parents=True, exist_ok=True)
     R = p.resolution
     spec = sample_character(seed)
-    style = sample_style(_rng(seed, 1), R)
+    if p.occlude > 0:
+        spec = sample_occlusion(spec, _rng(seed, 5), p.occlude)
+    style = sample_style(_rng(seed, 1), R, p.sketchy, p.spill)
     view, edges, sheet, pen = draw_view(spec, "front", 0.0, R, p.margin, style, _rng(seed, 2), _rng(seed, 4), p.pen)
     if p.pen > 0:
         write_png(out / "pen.png", pen)
