@@ -27,7 +27,8 @@ REFERENCE_SIDE = 512  # pixel lengths below are given at this image side and sca
 class InpaintParams(Params):
     """Lengths are pixels of a 512-pixel image, scaled with the prepared image's side."""
 
-    dilate: float = Field(2.0, ge=0, le=50, description="growth of M_c that covers the strokes' soft edges, pixels")
+    dilate: float = Field(0.0, ge=0, le=50, description="growth of M_c that covers the strokes' soft edges (0: the "
+                          "detector's footprint already does, measured in docs/contour-removal.md), pixels")
     radius: float = Field(5.0, gt=0, le=50, description="Telea neighbourhood radius, pixels")
     stick: float = Field(2.0, ge=0, le=10, description="parts of the mask no wider than this many stroke widths "
                          "keep their ink instead of being inpainted (0 = off), ratio")
@@ -85,7 +86,7 @@ def inpaint_mask(mask: np.ndarray, contour: np.ndarray, dilate: float, keep: np.
 
 
 def remove_contours(
-    rgb: np.ndarray, mask: np.ndarray, contour: np.ndarray, dilate: float = 2.0, radius: float = 5.0,
+    rgb: np.ndarray, mask: np.ndarray, contour: np.ndarray, dilate: float = 0.0, radius: float = 5.0,
     stick: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Inpaint the (H, W) bool `contour` of an (H, W, 3) uint8 drawing with (H, W) bool `mask`; parts

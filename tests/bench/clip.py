@@ -6,7 +6,7 @@
 Runs the real CLI (`spinup make JOB -j 2 --report`) on a job of char1 with 2-s clips at 12 frames/s
 and the front and orbit cameras, in a store of its own (bench/store-clip, kept between runs so the
 character is built once). Each "new motion" is a bundled motion seen from a camera turned by a few
-hundredths of a degree (a fresh turn per run and repeat): the same work as a new motion, with
+thousandths of a degree (a fresh turn per run and repeat): the same work as a new motion, with
 fresh frames, so render, stylize and encode run (retarget too, the first time a motion is seen)
 while everything trained for char1 stays cached. The first motion's clips are then stylised again with the
 settings this replaced (`bf16 = true`, no crop) and with fp32 on full frames, in the same run.
@@ -32,12 +32,12 @@ MOTIONS = ("wave_hello", "jumping_jacks", "zombie", "jumping", "dab")
 def job_text(motion: str, azimuth: float, extra: str = "") -> str:
     """A job TOML of char1 playing 2 s of `motion` at 12 frames/s, front and orbit, turned by `azimuth` degrees."""
     ex = REPO / "examples"
-    return (f'preset = "default"\n[params.retarget]\nfps = 12.0\nend_s = 2.0\n'
-            f'[params.render]\nazimuth = {azimuth!r}\n{extra}\n'
+    return (f'preset = "default"\n[params.retarget]\nfps = 12.0\nend_s = 2.0\n{extra}\n'
             f'[[characters]]\nname = "char1"\ndrawing = "{ex}/characters/char1/texture.png"\n'
             f'mask = "{ex}/characters/char1/mask.png"\njoints = "{ex}/characters/char1/char_cfg.yaml"\n'
             f'[[motions]]\nname = "{motion}"\nbvh = "{ex}/motions/{motion}.bvh"\n'
-            '[[cameras]]\nname = "front"\n[[cameras]]\nname = "orbit"\norbit = true\n')
+            f'[[cameras]]\nname = "front"\nazimuth = {azimuth!r}\n'
+            f'[[cameras]]\nname = "orbit"\norbit = true\nazimuth = {azimuth!r}\n')
 
 
 def make(store: Path, job: Path, report: Path) -> tuple[float, list[dict]]:
@@ -68,7 +68,6 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     work = REPO / "bench" / "results" / "clip-work"
     work.mkdir(parents=True, exist_ok=True)
-    stamp = time.time_ns() // 10**9 % 10**4  # a fresh camera turn per bench run: nothing of the clips is cached
     job = work / "character.toml"
     job.write_text(job_text("dab", 0.0))
     wall, rows = make(args.store, job, work / "character.json")
@@ -77,12 +76,15 @@ def main(argv: list[str] | None = None) -> int:
     clips = []
     for k in range(args.repeats):
         motion = MOTIONS[k % len(MOTIONS)]
-        azimuth = round(0.05 + 0.01 * ((stamp * args.repeats + k) % 500), 2)  # degrees: moves pixels, not the work
         job = work / f"motion{k}.toml"
-        job.write_text(job_text(motion, azimuth))
-        wall, rows = make(args.store, job, work / f"motion{k}.json")
-        if len(ran(rows, "stylize")) != 2:
-            raise SystemExit(f"bench: the clips of {job.name} were cached; expected a fresh camera turn")
+        for _ in range(5):  # a turn some earlier run used is cached: take another
+            azimuth = round(0.05 + 0.001 * (time.time_ns() // 1000 % 1000), 3)  # < 1.05°: new pixels, same work
+            job.write_text(job_text(motion, azimuth))
+            wall, rows = make(args.store, job, work / f"motion{k}.json")
+            if len(ran(rows, "stylize")) == 2:
+                break
+        else:
+            raise SystemExit(f"bench: the clips of {job.name} stayed cached; expected a fresh camera turn")
         n = frames_of(args.store, job)
         row = {"motion": motion, "frames_per_clip": n, "wall_s": round(wall, 2),
                **{f"{t}_s": round(sum(ran(rows, t)), 2) for t in CLIP_STAGES}}
@@ -112,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"| {t} | {result['new_motion']['per_frame_task_s'][t]} |")
     print(f"| stylize with the old settings (bf16, full frame) | {result['new_motion']['stylize_old_per_frame_s']} |")
     print(f"| stylize, fp32, full frame | {result['new_motion']['stylize_nocrop_per_frame_s']} |")
-    print(f"new motion, 2 clips of {clips[0]['frames_per_clip']} frames: {med['wall_s']} s wall "
+    print(f"new motion, 2 clips of {clips[0]['frames_per_clip']} frames: {round(med['wall_s'], 2)} s wall "
           f"({result['new_motion']['wall_per_frame_s']} s per frame); goal <= 20 s")
     return 0
 
