@@ -81,6 +81,17 @@ class TextJob:
 
 
 @pytest.fixture
+def one_torch_thread():
+    """Run torch on one thread for the test: tiny nets run as fast, and a busy machine does not stall them."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
+@pytest.fixture
 def textjob(tmp_path: Path) -> TextJob:
     return TextJob(tmp_path)
 

@@ -23,13 +23,7 @@ TINY = dict(widths=(4, 8, 8, 8, 8, 4), blocks=1, k_outer=3, smoothers=1)
 FAST = dict(width=4, blocks=1, smoothers=1, steps=60, batch=16, patch=16, tile=32, holdout=0.2, eval_every=20, patience=10)
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    """Tiny nets run as fast on one thread, and a busy machine does not stall them."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def disc_mask(n: int, radius: float) -> np.ndarray:

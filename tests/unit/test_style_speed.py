@@ -17,12 +17,7 @@ from tasks.style.stylize import stylize_frames
 from tasks.style.train_texture import TrainTextureParams
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def trained_like(seed: int, **cfg):
