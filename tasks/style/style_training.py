@@ -28,7 +28,7 @@ TRAIN_DEFAULTS: dict[str, Any] = dict(
     steps=1500, batch=40, patch=32, lr=4e-4, beta1=0.9, beta2=0.999, weight_decay=1e-5,
     w_l1=4.0, w_adv=0.0, w_perc=0.0, perceptual="none", disc_width=12, disc_layers=2,
     eval_every=50, patience=6, min_delta=1e-3, holdout=0.06, tile=64, val_patches=64,
-    rot90=False, bf16=False, schedule="constant", warmup=0.05, seed=0,
+    rot90=False, bf16=False, seed=0,
 )
 
 
@@ -141,7 +141,6 @@ def train_patches(net_config: dict, x: np.ndarray, y: np.ndarray, centres: np.nd
 
     from tasks.style.style_net import build, discriminator, n_parameters, perceptual_features, pick_device
     from tasks.common.torch_model import torch_threads
-    from tasks.common.training import warmup_cosine
 
     s = {**TRAIN_DEFAULTS, **settings}
     unknown = set(settings) - set(TRAIN_DEFAULTS)
@@ -169,7 +168,6 @@ def train_patches(net_config: dict, x: np.ndarray, y: np.ndarray, centres: np.nd
 
     model = build(**net_config).to(device=device, memory_format=cl)
     opt = torch.optim.Adam(model.parameters(), lr=s["lr"], betas=(s["beta1"], s["beta2"]), weight_decay=s["weight_decay"])
-    sched = warmup_cosine(opt, int(s["steps"]), float(s["warmup"])) if s["schedule"] == "cosine" else None
     disc = d_opt = None
     if s["w_adv"] > 0:
         disc = discriminator(s["disc_width"], s["disc_layers"]).to(device=device, memory_format=cl)
@@ -226,8 +224,6 @@ def train_patches(net_config: dict, x: np.ndarray, y: np.ndarray, centres: np.nd
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
-        if sched is not None:
-            sched.step()
         if disc is not None:
             with torch.autocast(**amp):
                 d_loss = 0.5 * (((disc(by).float() - 1) ** 2).mean() + (disc(out.detach()).float() ** 2).mean())

@@ -61,6 +61,7 @@ def stylize(ctx: TaskContext, params: StylizeParams, frames: Path, texture: Path
 
     index = read_index(Path(frames))
     count = int(index["count"])
+    depth_scale = float(index.get("depth_scale", 1.0))  # read frames.json once, not per frame
     tex, outl = load_weights(texture, "texture"), load_weights(outline, "outline")
     out = ctx.out / "frames"
     out.mkdir(parents=True, exist_ok=True)
@@ -68,7 +69,7 @@ def stylize(ctx: TaskContext, params: StylizeParams, frames: Path, texture: Path
     kernel = np.ones((2 * params.alpha_grow + 1,) * 2, np.uint8)
     for s in ctx.progress(starts, total=len(starts), label="stylize"):
         ids = list(range(s, min(count, s + params.batch)))
-        got = [read_frame(Path(frames), i) for i in ids]
+        got = [read_frame(Path(frames), i, depth_scale) for i in ids]
         o1, o2 = stylize_frames(tex, outl, got, params.bf16, params.batch, params.alpha_grow if params.crop else None)
         for i, f, a, b in zip(ids, got, o1, o2):
             write_png(out / f"{i:04d}_texture.png", a)

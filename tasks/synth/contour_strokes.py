@@ -105,8 +105,6 @@ def sample_style(rng: np.random.Generator, resolution: int, sketchy: float = 0.0
     out past it (no extra draws when both are 0)."""
     import dataclasses
 
-    import numpy as np
-
     k = resolution / 512
     style = _sample_single(rng, k)
     if sketchy > 0 and rng.random() < sketchy:
@@ -244,14 +242,15 @@ def _spill(cv2, np, rng, style: Style, albedo: np.ndarray, silhouette: np.ndarra
 
 
 def _retrace(cv2, np, rng, style: Style, edges: np.ndarray, lines: np.ndarray, gx, gy,
-             shape_a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+             shape_a: np.ndarray, field: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Trace `lines` style.passes - 1 more times, each straying up to style.sketch px from the first
     line and covering part of it; return the combined coverage (H, W) float and the (H, W) bool
-    pixels a re-traced contour line covers (they are contour even off the first pass's footprint)."""
+    pixels a re-traced contour line covers (they are contour even off the first pass's footprint).
+    `field`: the (distance, label) transform of `lines` when the caller already has it."""
     h, w = edges.shape
     k = h / 512
-    dist, lab = cv2.distanceTransformWithLabels((~lines).astype(np.uint8), cv2.DIST_L2, 5,
-                                                labelType=cv2.DIST_LABEL_PIXEL)
+    dist, lab = field or cv2.distanceTransformWithLabels((~lines).astype(np.uint8), cv2.DIST_L2, 5,
+                                                         labelType=cv2.DIST_LABEL_PIXEL)
     src = np.flatnonzero(lines)
     is_edge = edges.reshape(-1)[src]
     retraced = np.zeros((h, w), bool)
@@ -325,8 +324,9 @@ def stroke_sheet(albedo: np.ndarray, silhouette: np.ndarray, edges: np.ndarray, 
     foot = shape_a >= 0.5
     retraced = np.zeros((h, w), bool)
     if style.passes > 1:
-        shape_a, retraced = _retrace(cv2, np, rng, style, edges, lines if style.sketch_pen else edges, gx, gy,
-                                     shape_a)
+        again = lines if style.sketch_pen else edges
+        shape_a, retraced = _retrace(cv2, np, rng, style, edges, again, gx, gy, shape_a,
+                                     (dist, lab) if again is lines else None)
         foot = shape_a >= 0.5
     op = np.clip(style.opacity * (1.0 + 0.08 * _noise(cv2, np, rng, (h, w), 50 * h / 512)), 0.3, 1.0)
     if style.medium != "marker":

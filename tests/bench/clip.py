@@ -40,25 +40,24 @@ def job_text(motion: str, azimuth: float, extra: str = "") -> str:
             f'[[cameras]]\nname = "orbit"\norbit = true\nazimuth = {azimuth!r}\n')
 
 
-def make(store: Path, job: Path, report: Path) -> tuple[float, list[dict]]:
-    """Run `spinup make` on the job; return (wall seconds, the report's task rows)."""
+def make(store: Path, job: Path, report: Path) -> tuple[float, dict]:
+    """Run `spinup make` on the job; return (wall seconds, the run report)."""
     t = time.perf_counter()
     subprocess.run([SPINUP, "--store", str(store), "make", str(job), "-j", "2", "--report", str(report)],
                    check=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     wall = time.perf_counter() - t
-    return wall, json.loads(report.read_text())["tasks"]
+    return wall, json.loads(report.read_text())
 
 
-def ran(rows: list[dict], task: str) -> list[float]:
-    return [r["seconds"] for r in rows if r["task"] == task and r["status"] == "ran"]
+def ran(report: dict, task: str) -> list[float]:
+    """Seconds of every `task` the run executed (cache hits excluded)."""
+    return [r["seconds"] for r in report["tasks"] if r["task"] == task and r["status"] == "ran"]
 
 
-def frames_of(store: Path, job: Path) -> int:
-    """Frames per clip of the job (both clips have the same count)."""
-    out = job.parent / "export"
-    subprocess.run([SPINUP, "--store", str(store), "export", str(job), str(out)], check=True,
-                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    return json.loads(next(out.rglob("render/frames.json")).read_text())["count"]
+def frames_of(report: dict) -> int:
+    """Frames per clip: the stylised PNGs of the front clip's stylize output (both clips have the same count)."""
+    files = next(o["files"] for nid, o in report["outputs"].items() if nid.endswith("/front:stylize"))
+    return sum(f.endswith("_stylized.png") for f in files)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -71,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
     job = work / "character.toml"
     job.write_text(job_text("dab", 0.0))
     wall, rows = make(args.store, job, work / "character.json")
-    result: dict = {"character": {"wall_s": round(wall, 2), "tasks_ran": sum(r["status"] == "ran" for r in rows),
+    result: dict = {"character": {"wall_s": round(wall, 2), "tasks_ran": sum(r["status"] == "ran" for r in rows["tasks"]),
                                   "train_s": round(sum(ran(rows, "train_texture") + ran(rows, "train_outline")), 2)}}
     clips = []
     for k in range(args.repeats):
@@ -85,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
                 break
         else:
             raise SystemExit(f"bench: the clips of {job.name} stayed cached; expected a fresh camera turn")
-        n = frames_of(args.store, job)
+        n = frames_of(rows)
         row = {"motion": motion, "frames_per_clip": n, "wall_s": round(wall, 2),
                **{f"{t}_s": round(sum(ran(rows, t)), 2) for t in CLIP_STAGES}}
         if k == 0:  # the old settings run ~7x slower here: once is enough for the ratio

@@ -376,7 +376,6 @@ def bench_store(size: int, repeats: int) -> dict:
 def bench_contour(repeats: int) -> dict:
     """Time the shipped contour model on one 512² drawing (char1, prepared), after one warm-up."""
     sys.path.insert(0, str(REPO))
-    import numpy as np
     import torch
 
     from tasks.image.contour_mask import load_model, predict

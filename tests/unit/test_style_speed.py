@@ -1,4 +1,4 @@
-"""Speed paths of stylisation (issue 18): character-box inference, the bf16 guard, cosine training, GIF palette.
+"""Speed paths of stylisation (issue 18): character-box inference, the bf16 guard, the clip GIF palette.
 
 Each speed-up must leave what the user sees unchanged: the cropped nets give the full frame's pixels
 under the alpha, and the clip's GIF keeps one palette.
@@ -12,7 +12,7 @@ import torch
 
 from tasks.common.frames import Frame, resize_to_height, write_gif
 from tasks.style.style_net import build, receptive_radius, warn_bf16
-from tasks.style.style_training import infer, prepare_for_inference, train_patches
+from tasks.style.style_training import infer, prepare_for_inference
 from tasks.style.stylize import stylize_frames
 from tasks.style.train_texture import TrainTextureParams
 
@@ -89,22 +89,6 @@ def test_bf16_on_a_cpu_without_native_bf16_warns(monkeypatch):
     monkeypatch.setattr(sn, "bf16_native", lambda: True)
     warn_bf16(said.append, True)
     assert len(said) == 1
-
-
-def test_cosine_schedule_ends_at_zero_learning_rate_and_is_deterministic():
-    rng = np.random.default_rng(0)
-    x = rng.uniform(-1, 1, (6, 48, 48)).astype(np.float32)
-    y = np.tanh(x[:3] * 2).astype(np.float32)
-    centres = np.argwhere(np.ones((48, 48), bool))[200:1800]
-    cfg = dict(widths=(4, 8, 8, 8, 8, 4), blocks=1, k_outer=3, smoothers=1, in_channels=6)
-    s = dict(steps=30, batch=8, patch=16, holdout=0.0, eval_every=10, schedule="cosine", rot90=False)
-    m1, r1 = train_patches(cfg, x, y, centres, s)
-    m2, r2 = train_patches(cfg, x, y, centres, s)
-    assert r1["steps"] == 30 and r1["curve"][-1]["l1"] == r2["curve"][-1]["l1"]
-    for a, b in zip(m1.state_dict().values(), m2.state_dict().values()):
-        assert torch.equal(a, b)
-    with pytest.raises(ValueError, match="unknown training settings"):
-        train_patches(cfg, x, y, centres, {"shedule": "cosine"})
 
 
 def test_clip_gif_shares_one_palette_and_keeps_the_colours(tmp_path):
