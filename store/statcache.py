@@ -8,6 +8,11 @@ moves the ctime, which no user call can set back.
 
 The cache lives inside a store and is only written once that store exists (has its FORMAT file):
 a dry run against a folder that is not a store writes nothing there.
+
+Opening is serialised by a file lock: SQLite answers "database is locked" at once, without waiting
+out its busy timeout, when two processes switch a brand-new file to WAL or create its table at the
+same moment (two `spinup make`s starting on a fresh store). The cache is only an optimisation, so a
+database that stays busy or unreadable costs re-hashing, never a failed build.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ import sqlite3
 import time
 from pathlib import Path
 
+from store.actions import flock
 from store.objects import hash_file
 
 RACY_NS = 2_000_000_000
@@ -37,19 +43,28 @@ class StatCache:
     def _db(self) -> sqlite3.Connection:
         if self._conn is None:
             self.db_path.parent.mkdir(parents=True, exist_ok=True)
-            self._conn = sqlite3.connect(self.db_path, timeout=30, isolation_level=None)
-            self._conn.execute("PRAGMA journal_mode=WAL")
-            self._conn.execute(
-                "CREATE TABLE IF NOT EXISTS stats2 (path TEXT PRIMARY KEY, ino INTEGER, mtime_ns INTEGER,"
-                " ctime_ns INTEGER, size INTEGER, digest TEXT)"
-            )
+            with flock(self.db_path.with_name(self.db_path.name + ".lock")):
+                conn = sqlite3.connect(self.db_path, timeout=30, isolation_level=None)
+                try:
+                    conn.execute("PRAGMA journal_mode=WAL")
+                    conn.execute(
+                        "CREATE TABLE IF NOT EXISTS stats2 (path TEXT PRIMARY KEY, ino INTEGER, mtime_ns INTEGER,"
+                        " ctime_ns INTEGER, size INTEGER, digest TEXT)"
+                    )
+                except sqlite3.Error:
+                    conn.close()
+                    raise
+            self._conn = conn
         return self._conn
 
     def _load(self) -> dict[str, tuple[int, int, int, int, str]]:
         if self._rows is None and not self._active():
             self._rows = {}  # no store yet (dry run, explain): hash, but create nothing
         if self._rows is None:
-            rows = self._db().execute("SELECT path, ino, mtime_ns, ctime_ns, size, digest FROM stats2").fetchall()
+            try:
+                rows = self._db().execute("SELECT path, ino, mtime_ns, ctime_ns, size, digest FROM stats2").fetchall()
+            except sqlite3.Error:
+                rows = []  # busy past the timeout or damaged: every file is hashed, as with no cache
             self._rows = {r[0]: (r[1], r[2], r[3], r[4], r[5]) for r in rows}
         return self._rows
 
@@ -70,5 +85,8 @@ class StatCache:
     def flush(self) -> None:
         """Write newly learned digests to disk."""
         if self._pending and self._active():
-            self._db().executemany("INSERT OR REPLACE INTO stats2 VALUES (?, ?, ?, ?, ?, ?)", self._pending)
+            try:
+                self._db().executemany("INSERT OR REPLACE INTO stats2 VALUES (?, ?, ?, ?, ?, ?)", self._pending)
+            except sqlite3.Error:
+                return  # kept pending: a later flush tries again, and the digests in memory stay right
             self._pending.clear()

@@ -177,6 +177,42 @@ def test_stat_cache_notices_a_same_size_rewrite_that_keeps_the_mtime(tmp_path: P
     assert sc2.digest(f)[0] == hash_bytes(b"b" * 100)
 
 
+def _open_stat_cache_at(root: str, t0: float, n: int) -> None:
+    statcache.RACY_NS = 0
+    sc = statcache.StatCache(Path(root) / "statcache.sqlite")
+    f = Path(root) / f"in{n}.bin"
+    f.write_bytes(bytes([n]) * 64)
+    while time.time() < t0:  # every process opens the brand-new database in the same instant
+        pass
+    sc.digest(f)
+    sc.flush()
+
+
+def test_stat_cache_opened_by_processes_at_once_never_fails(tmp_path: Path):
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork")
+    for trial in range(12):  # before the open lock, about one process in 15 failed "database is locked"
+        root = Store(tmp_path / f"s{trial}").init().root
+        t0 = time.time() + 0.05
+        procs = [ctx.Process(target=_open_stat_cache_at, args=(str(root), t0, n)) for n in range(4)]
+        for p in procs:
+            p.start()
+        for p in procs:
+            p.join(30)
+        assert [p.exitcode for p in procs] == [0] * 4
+        assert len(statcache.StatCache(root / "statcache.sqlite")._load()) == 4  # every digest was kept
+
+
+def test_a_damaged_stat_cache_only_costs_rehashing(st: Store, tmp_path: Path):
+    (st.root / "statcache.sqlite").write_bytes(b"not a database at all" * 50)
+    f = tmp_path / "drawing.png"
+    f.write_bytes(b"a" * 100)
+    sc = statcache.StatCache(st.root / "statcache.sqlite")
+    assert sc.digest(f)[0] == hash_bytes(b"a" * 100)
+    sc.flush()
+
+
 @pytest.mark.parametrize("rel", ["../escape.txt", "/etc/evil", "a/../../x", "a\0b", "", "a//b", "./a", "a\\..\\b"])
 def test_materialize_refuses_unsafe_manifest_paths(st: Store, tmp_path: Path, rel: str):
     d = st.objects.put_bytes(b"payload")
