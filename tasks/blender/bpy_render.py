@@ -21,16 +21,20 @@ if TYPE_CHECKING:
 @dataclass(frozen=True)
 class RawFrame:
     """One render: (S, S, 3) float32 colour in [0, 1], (S, S) bool mask, (S, S, 2) float32 pos,
-    (S, S) float32 distance from the camera plane (inf on the background)."""
+    (S, S) float32 distance from the camera plane (inf on the background), (S, S) float32 rest-pose
+    z of the surface point (the pos twin's third channel; 0 on the background)."""
 
     color: np.ndarray
     mask: np.ndarray
     pos: np.ndarray
     distance: np.ndarray
+    rest_z: np.ndarray
 
 
 def setup(scene: Any, colour_ob: Any, pos_attribute: np.ndarray, size: int) -> Any:
-    """Configure Workbench, the two view layers and the pos twin of `colour_ob`; return the camera."""
+    """Configure Workbench, the two view layers and the pos twin of `colour_ob`; return the camera.
+
+    `pos_attribute` (V, 2) or (V, 3): the rest-pose values the twin shows (x / R, y / R[, z / R + 1/2])."""
     import bpy
     import numpy as np
 
@@ -39,8 +43,9 @@ def setup(scene: Any, colour_ob: Any, pos_attribute: np.ndarray, size: int) -> A
     twin.name = "pos_twin"
     me = twin.data
     attr = me.color_attributes.new("pos", "FLOAT_COLOR", "POINT")
-    rgba = np.concatenate([np.asarray(pos_attribute, np.float32), np.zeros((len(me.vertices), 1), np.float32),
-                           np.ones((len(me.vertices), 1), np.float32)], 1)
+    rgb = np.zeros((len(me.vertices), 3), np.float32)
+    rgb[:, :np.shape(pos_attribute)[1]] = pos_attribute
+    rgba = np.concatenate([rgb, np.ones((len(me.vertices), 1), np.float32)], 1)
     attr.data.foreach_set("color", rgba.ravel())
     me.color_attributes.active_color = attr
     me.color_attributes.render_color_index = me.color_attributes.active_color_index
@@ -119,4 +124,5 @@ def read_exr(path: Path) -> RawFrame:
     pos = np.dstack([ch["P.Combined.R"], ch["P.Combined.G"]]).astype(np.float32)
     z = ch["F.Depth.Z"].astype(np.float32)
     mask = alpha > 0.5
-    return RawFrame(np.clip(rgb, 0, 1), mask, np.where(mask[..., None], pos, 0), np.where(mask, z, np.inf))
+    rest_z = np.where(mask, ch["P.Combined.B"], 0).astype(np.float32)
+    return RawFrame(np.clip(rgb, 0, 1), mask, np.where(mask[..., None], pos, 0), np.where(mask, z, np.inf), rest_z)

@@ -4,7 +4,8 @@ A frame directory (the output of `render`, or the `frames/` of a keyframe) holds
 
     {i:04d}_color.png   RGBA uint8: unlit vertex colour F (sRGB), alpha = mask G_mask (0/255)
     {i:04d}_pos.png     RGB uint16: positional hint G_pos = rest-pose (x / R, y / R) of the surface
-                        point (world frame of tasks.common.mesh_io, so y is up), B = 65535 inside the mask
+                        point (world frame of tasks.common.mesh_io, so y is up); B = 1 + its rest-pose
+                        z / R + 1/2 in 65534 steps inside the mask (65535 where unknown), 0 outside
     {i:04d}_edge.png    grey uint8: edge map G_edge, 0/255
     {i:04d}_depth.png   grey uint16: depth, 0 = background, larger = nearer the camera
     frames.json         {"format": FRAMES_FORMAT, "count": N, "size": R, "fps": f, ...}
@@ -29,13 +30,24 @@ _U16 = 65535
 @dataclass(frozen=True)
 class Frame:
     """One rendered frame: (R, R, 3) uint8 color, (R, R) bool mask, (R, R, 2) float32 pos in [0, 1],
-    (R, R) bool edge, (R, R) float32 depth (0 = background, larger = nearer; units of the render)."""
+    (R, R) bool edge, (R, R) float32 depth (0 = background, larger = nearer; units of the render),
+    (R, R) float32 rest_z in [0, 1] (rest-pose z / R + 1/2; None when not rendered, 1 when read back so)."""
 
     color: np.ndarray
     mask: np.ndarray
     pos: np.ndarray
     edge: np.ndarray
     depth: np.ndarray
+    rest_z: np.ndarray | None = None
+
+
+def rest_points(frame: Frame) -> np.ndarray:
+    """Return the (R, R, 3) float64 rest-pose position of each pixel's surface point, units of R
+    (z is 0 for frames rendered without it, so front and back then coincide)."""
+    import numpy as np
+
+    z = np.zeros(frame.mask.shape) if frame.rest_z is None else frame.rest_z.astype(np.float64) - 0.5
+    return np.dstack([frame.pos.astype(np.float64), np.where(frame.mask, z, 0.0)])
 
 
 def frame_name(i: int, what: str) -> str:
@@ -53,7 +65,11 @@ def write_frame(out: Path, i: int, frame: Frame, depth_scale: float) -> None:
     rgba = np.dstack([frame.color, m])
     pos = np.zeros(frame.mask.shape + (3,), np.uint16)
     pos[..., :2] = np.clip(np.rint(frame.pos * _U16), 0, _U16).astype(np.uint16)
-    pos[..., 2] = np.where(frame.mask, _U16, 0)
+    if frame.rest_z is None:
+        pos[..., 2] = np.where(frame.mask, _U16, 0)
+    else:
+        z = 1 + np.rint(np.clip(frame.rest_z, 0, 1) * (_U16 - 1))
+        pos[..., 2] = np.where(frame.mask, z, 0).astype(np.uint16)
     depth = np.clip(np.rint(frame.depth * depth_scale), 0, _U16).astype(np.uint16)
     for what, img in (("color", cv2.cvtColor(rgba, cv2.COLOR_RGBA2BGRA)),
                       ("pos", np.ascontiguousarray(pos[..., ::-1])),
@@ -85,8 +101,9 @@ def read_frame(directory: Path, i: int, depth_scale: float | None = None) -> Fra
     pos = _read(d / frame_name(i, "pos"), cv2.IMREAD_UNCHANGED)[..., ::-1]
     edge = _read(d / frame_name(i, "edge"), cv2.IMREAD_GRAYSCALE)
     depth = _read(d / frame_name(i, "depth"), cv2.IMREAD_UNCHANGED)
+    rest_z = np.clip(pos[..., 2].astype(np.float32) - 1, 0, None) / (_U16 - 1)
     return Frame(color=color, mask=mask, pos=(pos[..., :2].astype(np.float32) / _U16), edge=edge > 127,
-                 depth=depth.astype(np.float32) / depth_scale)
+                 depth=depth.astype(np.float32) / depth_scale, rest_z=rest_z)
 
 
 def read_color(directory: Path, i: int) -> tuple[np.ndarray, np.ndarray]:

@@ -45,12 +45,13 @@ def rest_scores(prepared: Path, inpainted: Path, keyframe: Path, stylized: Path)
 def flicker(frames: Path, stylized: Path, tol: float = 0.5) -> dict[str, float]:
     """Mean colour change (8-bit levels) of matched surface points between consecutive frames.
 
-    A pixel of frame t+1 is matched to the pixel of frame t whose G_pos is nearest, if within `tol`
-    pixels of the rest pose; the same matches score the unstylised F (the render's own change)."""
+    A pixel of frame t+1 is matched to the pixel of frame t whose rest-pose surface point is nearest
+    in 3D, if within `tol` pixels (G_pos alone is 2D: it would match the front with the back as the
+    character turns); the same matches score the unstylised F (the render's own change)."""
     import numpy as np
     from scipy.spatial import cKDTree
 
-    from tasks.common.frames import read_frame, read_index
+    from tasks.common.frames import read_frame, read_index, rest_points
 
     idx = read_index(frames)
     n, side = idx["count"], float(idx.get("drawing_side", idx["size"]))
@@ -59,7 +60,7 @@ def flicker(frames: Path, stylized: Path, tol: float = 0.5) -> dict[str, float]:
     for i in range(n):
         f = read_frame(frames, i)
         o = _rgb(Path(stylized) / "frames" / f"{i:04d}_stylized.png")
-        cur = (f.pos[f.mask] * side, f.color[f.mask].astype(np.float64), o[f.mask].astype(np.float64))
+        cur = (rest_points(f)[f.mask] * side, f.color[f.mask].astype(np.float64), o[f.mask].astype(np.float64))
         if prev is not None and len(prev[0]) and len(cur[0]):
             d, j = cKDTree(prev[0]).query(cur[0], distance_upper_bound=tol)
             ok = np.isfinite(d)

@@ -80,6 +80,8 @@ def edge_map(raw: Any, params: EdgeParams, depth: np.ndarray) -> np.ndarray:
 
 def build_scene(rig: Path, mesh: Path, animation: Path | None, margin: float = 1.0) -> tuple[Any, Any, Any, dict]:
     """Set up the rigged, coloured character (and its action); return scene, armature, camera, rig doc."""
+    import numpy as np
+
     from tasks.blender import bpy_render, bpy_scene
     from tasks.common.mesh_io import read_ply
     from tasks.motion.rig_format import load_rig
@@ -96,11 +98,11 @@ def build_scene(rig: Path, mesh: Path, animation: Path | None, margin: float = 1
     names = [b["name"] for b in doc["bones"]]
     bpy_scene.bind(ob, arm, names, idx, wt)
     if animation is not None:
-        import numpy as np
-
         z = np.load(Path(animation) / "animation.npz")
         bpy_scene.set_action(arm, names, z["basis"], z["root_location"], float(z["fps"]))
-    cam = bpy_render.setup(scene, ob, verts[:, :2] / side, canvas_side(side, margin))
+    # rest z rides along (shifted into [0, 1]) so a surface point's front and back can be told apart
+    rest = np.column_stack([verts[:, :2] / side, verts[:, 2] / side + 0.5])
+    cam = bpy_render.setup(scene, ob, rest, canvas_side(side, margin))
     return scene, arm, cam, doc
 
 
@@ -117,7 +119,7 @@ def to_frame(raw: Any, params: EdgeParams, cam_dist: float, side: int) -> Any:
 
     depth = np.where(raw.mask, cam_dist + side - raw.distance, 0.0).astype(np.float32)
     color = np.rint(raw.color * 255).astype(np.uint8) * raw.mask[..., None]
-    return Frame(color, raw.mask, raw.pos, edge_map(raw, params, depth), depth)
+    return Frame(color, raw.mask, raw.pos, edge_map(raw, params, depth), depth, raw.rest_z)
 
 
 def depth_scale(side: int) -> float:

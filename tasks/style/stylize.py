@@ -4,7 +4,9 @@ Inputs: `frames` = a render output directory (frames.json + N frames, tasks.comm
 `texture`, `outline` = the train_texture and train_outline outputs. For frame i it writes
 frames/{i:04d}_texture.png (O' = U_texture(F, G_mask, G_pos), RGB) and frames/{i:04d}_stylized.png
 (O = U_outline(O' + G_edge, G_mask, G_pos), RGBA, alpha = the frame mask grown by `alpha_grow`
-pixels), plus stylized.json {count, size, fps}. Frames go through the nets `batch` at a time.
+pixels), plus stylized.json {count, size, fps}. Frames go through the nets `batch` at a time, in clip
+order; with `temporal` > 0 each O is blended with the previous frame's along the surface
+(tasks.style.temporal), away from G_edge, so texture strokes stay put instead of shimmering.
 """
 
 from __future__ import annotations
@@ -23,6 +25,12 @@ class StylizeParams(Params):
                                            "without native bf16), flag")
     crop: bool = Field(True, description="run the nets on the box of each batch's masks grown by their receptive "
                        "radius (the same pixels under the alpha; outside it O' is F), flag")
+    temporal: float = Field(0.7, ge=0, lt=1, description="share of the previous stabilised frame blended into "
+                            "each pixel of O at the same surface point (0 = every frame alone), fraction")
+    temporal_band: int = Field(2, ge=0, description="pixels within this distance of G_edge (either frame) keep the "
+                               "nets' own stroke, which depends on the view, pixels")
+    temporal_tol: float = Field(1.0, gt=0, description="largest rest-pose distance of a surface-point match, "
+                                "pixels of the drawing")
     alpha_grow: int = Field(0, ge=0, description="dilate the frame mask by this much for the alpha of O (strokes "
                                                   "overhang the silhouette), pixels")
 
@@ -52,9 +60,10 @@ def stylize(ctx: TaskContext, params: StylizeParams, frames: Path, texture: Path
     import cv2
     import numpy as np
 
-    from tasks.common.frames import read_frame, read_index
+    from tasks.common.frames import read_frame, read_index, rest_points
     from tasks.common.raster import write_png
     from tasks.style.style_net import warn_bf16
+    from tasks.style.temporal import stabilise
     from tasks.style.style_training import load_weights
 
     warn_bf16(ctx.warn, params.bf16)
@@ -62,6 +71,8 @@ def stylize(ctx: TaskContext, params: StylizeParams, frames: Path, texture: Path
     index = read_index(Path(frames))
     count = int(index["count"])
     depth_scale = float(index.get("depth_scale", 1.0))  # read frames.json once, not per frame
+    side = float(index.get("drawing_side", index["size"]))
+    memory = None
     tex, outl = load_weights(texture, "texture"), load_weights(outline, "outline")
     out = ctx.out / "frames"
     out.mkdir(parents=True, exist_ok=True)
@@ -72,6 +83,9 @@ def stylize(ctx: TaskContext, params: StylizeParams, frames: Path, texture: Path
         got = [read_frame(Path(frames), i, depth_scale) for i in ids]
         o1, o2 = stylize_frames(tex, outl, got, params.bf16, params.batch, params.alpha_grow if params.crop else None)
         for i, f, a, b in zip(ids, got, o1, o2):
+            if params.temporal:
+                b, memory = stabilise(b, rest_points(f) * side, f.mask, f.edge, memory, params.temporal,
+                                      params.temporal_tol, params.temporal_band)
             write_png(out / f"{i:04d}_texture.png", a)
             alpha = f.mask.astype(np.uint8) * 255
             if params.alpha_grow:

@@ -1,0 +1,86 @@
+"""Temporal stabilisation of stylised frames: blend each frame with the previous one along the surface.
+
+The U-Nets see each frame alone, so texture strokes shimmer as the character moves. A pixel of
+frame t is matched to the pixel of frame t-1 showing the same surface point (nearest rest-pose
+position in 3D, within `tol` pixels: G_pos alone is 2D and would match the front with the back) and takes `weight` of that pixel's stabilised colour: an exponential
+moving average that follows the surface, not the screen. Strokes near G_edge depend on the view
+(silhouette and occlusion contours slide over the surface as it turns), so within `edge_band`
+pixels of an edge the network's own output is kept, and only pixels twice that far from the
+previous frame's edges lend (a stroke overhangs its edge: an arm's outline lies over the chest, and
+once the arm moves, the chest must not keep it). A pixel lends only if its
+view saw the surface about as finely as the current one (its footprint, the rest-pose area under
+one pixel, is at most `FOOTPRINT_RATIO` times the borrower's): a surface seen at a grazing angle
+has gaps between its pixels, and borrowing across them would print dotted trails of old strokes.
+For the same reason a borrowing pixel's share is scaled by how many of its 5x5 neighbours also
+found a match: scattered matches blend faintly, whole regions fully.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import numpy as np
+
+
+FOOTPRINT_RATIO = 1.5
+
+
+@dataclass
+class SurfaceMemory:
+    """What the next frame blends with: rest-pose positions (K, 3) in pixels of the mask pixels that may
+    lend their colour, their colours (K, 3) float32 and footprints (K,) in rest-pose pixels squared."""
+
+    pos: np.ndarray
+    color: np.ndarray
+    footprint: np.ndarray
+
+
+def footprints(points: np.ndarray) -> np.ndarray:
+    """Return the (R, R) rest-pose area one pixel covers, pixels squared, of (R, R, 3) `points`."""
+    import numpy as np
+
+    gy, gx = np.gradient(points, axis=(0, 1))
+    return np.linalg.norm(np.cross(gx, gy), axis=-1)
+
+
+def lendable(mask: np.ndarray, edge: np.ndarray, band: int) -> np.ndarray:
+    """Return the (R, R) bool pixels of `mask` farther than `band` pixels from every `edge` pixel."""
+    import cv2
+    import numpy as np
+
+    if band <= 0:
+        return mask.copy()
+    free = cv2.distanceTransform((~edge).astype(np.uint8), cv2.DIST_L2, 3)
+    return mask & (free > band)
+
+
+def stabilise(o: np.ndarray, points: np.ndarray, mask: np.ndarray, edge: np.ndarray,
+              memory: SurfaceMemory | None, weight: float, tol: float = 1.0,
+              edge_band: int = 3) -> tuple[np.ndarray, SurfaceMemory]:
+    """Blend stylised frame `o` (R, R, 3) uint8 with `memory` where surface points match.
+
+    `points` (R, R, 3) rest-pose surface positions in pixels (tasks.common.frames.rest_points times the
+    drawing's side), `mask`/`edge` (R, R) bool. Returns the stabilised (R, R, 3) uint8 frame and the
+    memory for the next frame."""
+    import cv2
+    import numpy as np
+    from scipy.spatial import cKDTree
+
+    here = lendable(mask, edge, edge_band)
+    fp = footprints(points)[here]
+    out = o.astype(np.float32)
+    if memory is not None and weight > 0 and len(memory.pos) and here.any():
+        d, j = cKDTree(memory.pos).query(points[here], distance_upper_bound=tol)
+        ok = np.isfinite(d)
+        ok[ok] = memory.footprint[j[ok]] <= FOOTPRINT_RATIO * np.maximum(fp[ok], 1e-6)
+        found = np.zeros(mask.shape, np.float32)
+        found[here] = ok
+        share = (weight * cv2.blur(found, (5, 5)))[here][ok, None]
+        vals = out[here]
+        vals[ok] = (1.0 - share) * vals[ok] + share * memory.color[j[ok]]
+        out[here] = vals
+    lend = lendable(mask, edge, 2 * edge_band)[here]
+    nxt = SurfaceMemory(points[here][lend], out[here][lend], fp[lend])
+    return np.clip(np.rint(out), 0, 255).astype(np.uint8), nxt
