@@ -57,6 +57,7 @@ bench: $(STAMP)
 	$(PY) -m tests.bench.animate
 	$(PY) -m tests.bench.timing
 	$(PY) -m tests.bench.clip
+	$(PY) -m tests.bench.temporal
 
 # Reproduce the shipped contour-detector weights (synthetic data -> train -> evaluate, all cached).
 weights: $(STAMP)
