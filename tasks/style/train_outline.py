@@ -8,21 +8,63 @@ prepare output (drawing.png = the drawing I with its contours, mask.png); `textu
 train_texture output (its U_texture gives O' of the keyframe, as at inference); optional `vgg`.
 Training patches centre on the keyframe mask ∪ the drawing's mask (strokes overhang the render's
 silhouette), dilated by 7×7. Outputs: weights.pt, train.json, preview.png (O'+G_edge | O | I).
+
+With `overlap`, the keyframe pair also appears composited over its own 90°-clockwise copy, beside
+the plain pair (the authors' stage-2 augmentation, `cat_img` in their training/custom_transforms.py):
+the front copy's outline then lies over the rotated copy's body, so the net learns to draw an
+occlusion outline over texture (an arm across the chest), which a single upright keyframe never shows.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from spinup.task import TaskContext, task
+from typing import TYPE_CHECKING
+
+from spinup.errors import InputError
+from spinup.task import Field, TaskContext, task
+from tasks.style.style_training import patch_centres
 from tasks.style.train_texture import PAPER_COMMON, StyleTrainParams, check_size, read_keyframe, run_training
 
 
 class TrainOutlineParams(StyleTrainParams):
     """U_outline settings (plain convs in the authors' net too)."""
 
+    overlap: bool = Field(False, description="also train on the keyframe composited over its 90°-rotated copy "
+                          "(the authors' stage-2 augmentation), flag")
 
-PAPER_OUTLINE = dict(PAPER_COMMON, ric="none")  # the authors' settings: TrainOutlineParams(**PAPER_OUTLINE)
+
+def over_rotated(img: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """Composite (C, H, W) `img` (opaque where (H, W) bool `alpha`) over its 90°-clockwise copy; (C, H, W).
+
+    Where neither copy covers a pixel the original's background stays."""
+    import numpy as np
+
+    rot, rot_alpha = np.rot90(img, -1, axes=(1, 2)), np.rot90(alpha, -1)
+    return np.where(alpha[None], img, np.where(rot_alpha[None], rot, img)).astype(img.dtype)
+
+
+def with_overlap(x: np.ndarray, y: np.ndarray, mask: np.ndarray, target_mask: np.ndarray, centres: np.ndarray):
+    """Put the over-rotated pair right of the plain one: (C, H, 2W) guidance, (3, H, 2W) target, centres (N', 2).
+
+    `mask` (H, W) is the render's (it covers the guidance), `target_mask` the drawing's strokes ∪ it."""
+    import numpy as np
+
+    h, w = mask.shape
+    if h != w:
+        raise InputError(f"keyframe: {w}x{h}; overlap training rotates the frame by 90°, expected a square one")
+    gx = over_rotated(x, mask)
+    gy = over_rotated(y, target_mask)
+    both = mask | np.rot90(mask, -1) | target_mask | np.rot90(target_mask, -1)
+    extra = patch_centres(both)
+    return (np.concatenate([x, gx], 2), np.concatenate([y, gy], 2),
+            np.concatenate([centres, extra + np.array([0, w])], 0))
+
+
+if TYPE_CHECKING:
+    import numpy as np
+
+PAPER_OUTLINE = dict(PAPER_COMMON, ric="none", overlap=True)  # the authors' settings: TrainOutlineParams(**PAPER_OUTLINE)
 
 
 @task(params=TrainOutlineParams, inputs=("keyframe", "prepared", "texture"), optional=("vgg",),
@@ -31,9 +73,11 @@ PAPER_OUTLINE = dict(PAPER_COMMON, ric="none")  # the authors' settings: TrainOu
 def train_outline(ctx: TaskContext, params: TrainOutlineParams, keyframe: Path, prepared: Path, texture: Path,
                   vgg: Path | None = None) -> None:
     """Train U_outline on keyframe frame 0: (U_texture(F) + G_edge, G_mask, G_pos) → drawing.png."""
+    import numpy as np
+
     from tasks.common.raster import read_prepared
-    from tasks.style.style_training import (infer, load_weights, outline_input, overlay_edges, patch_centres,
-                                      texture_input, to_signed, to_uint8)
+    from tasks.style.style_training import (infer, load_weights, outline_input, overlay_edges, texture_input,
+                                            to_signed, to_uint8)
 
     frame = read_keyframe(keyframe)
     drawing, dmask = read_prepared(prepared)
@@ -41,5 +85,9 @@ def train_outline(ctx: TaskContext, params: TrainOutlineParams, keyframe: Path, 
     tex = load_weights(texture, "texture")
     o1 = to_uint8(infer(tex, texture_input(frame.color, frame.mask, frame.pos), bf16=params.bf16))
     x = outline_input(o1, frame.edge, frame.mask, frame.pos)
-    centres = patch_centres(frame.mask | dmask)
-    run_training(ctx, params, x, to_signed(drawing), centres, vgg, [overlay_edges(o1, frame.edge)])
+    y, centres = to_signed(drawing), patch_centres(frame.mask | dmask)
+    shown = overlay_edges(o1, frame.edge)
+    if params.overlap:
+        x, y, centres = with_overlap(x, y, frame.mask, frame.mask | dmask, centres)
+        shown = np.concatenate([shown, over_rotated(shown.transpose(2, 0, 1), frame.mask).transpose(1, 2, 0)], 1)
+    run_training(ctx, params, x, y, centres, vgg, [shown])
