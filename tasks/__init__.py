@@ -8,6 +8,7 @@
     render/      §3.4, §4.1 flat renders of the rest pose and of each clip (F, G_mask, G_pos, G_edge)
     style/       §3.4       the two stylisation U-Nets, their training, inference and encoding
     synth/       synthetic training data: procedural bipeds, sphere tracing, pen strokes
+    baseline/    §4.2       the 2D ARAP baseline (AnimatedDrawings) the paper compares against
     evaluation/  metrics and evaluation tasks; stages never import it
     figures/     the paper's figures, composed from stage outputs; stages never import it
 
@@ -53,6 +54,7 @@ STAGES: dict[str, str] = {
     "check_style": "tasks.evaluation.regress_checks",
     "check_motion": "tasks.evaluation.regress_checks",
     "check_clip": "tasks.evaluation.regress_checks",
+    "arap_2d": "tasks.baseline.arap_2d",
     "fig_teaser": "tasks.figures.teaser",
     "fig_line_kinds": "tasks.figures.contour_figures",
     "fig_contour_removal": "tasks.figures.contour_figures",
@@ -60,5 +62,7 @@ STAGES: dict[str, str] = {
     "fig_geometry_ablation": "tasks.figures.geometry_figures",
     "fig_contour_ablation": "tasks.figures.style_figures",
     "fig_failure": "tasks.figures.style_figures",
+    "fig_arap_comparison": "tasks.figures.baseline_figures",
+    "fig_user_study": "tasks.figures.user_study",
     "paper_index": "tasks.figures.paper_index",
 }

@@ -12,6 +12,11 @@ ablation_characters = ["char1"]      # ab1 re-trains both U-Nets without contour
 ab1_clip = "dab/side"                # the motion/camera whose frames ab1 shows (default: first motion, last camera)
 wrong_shape = {blur = 8.0, grow = 8.0, min_half_depth = 24.0}   # coarse_shape overrides of ab2's wrong shape
 line_seeds = "100000:100002"         # synthetic bipeds (held-out seeds) shown with exact line labels
+arap_characters = ["char1"]          # the 2D ARAP baseline and the user-study stand-ins for these (default: all)
+arap_motion = "dab"                  # the motion comparison_2d shows (default: the first); the stand-ins use all
+
+The 2D baseline and the stand-ins need a front camera (azimuth 0, elevation 0, no orbit); without one
+they are left out. comparison_2d also shows the first orbiting camera's frames when there is one.
 """
 
 from __future__ import annotations
@@ -40,6 +45,9 @@ class PaperOptions(Options):
     line_seeds: str = Field("100000:100002", description="synthetic held-out seeds A:B shown with their line labels")
     low_edge_threshold: float = Field(0.007, gt=0, description="the failure case's too-low render sobel_threshold, "
                                       "fraction of the side per pixel (default 0.02)")
+    arap_characters: list[str] | None = Field(None, description="characters of the 2D ARAP baseline and the "
+                                              "user-study stand-ins (default: all), names")
+    arap_motion: str | None = Field(None, description="motion shown by comparison_2d (default: the first), name")
 
 
 def _variants(g: Graph, job: Job, ch, prep: Node, inp: Node, shape: Node | None, prefix: str) -> list[Node]:
@@ -51,9 +59,12 @@ def build(job: Job) -> Graph:
     opts = job.options_as(PaperOptions)
     if not job.characters or not job.motions:
         raise JobError(f"{job.path}: the paper workflow needs at least one [[characters]] and one [[motions]] table")
-    unknown = set(opts.ablation_characters) - {c.name for c in job.characters}
-    if unknown:
-        raise JobError(f"{job.path}: key 'options.ablation_characters': unknown character {sorted(unknown)[0]!r}")
+    for key in ("ablation_characters", "arap_characters"):
+        unknown = set(getattr(opts, key) or ()) - {c.name for c in job.characters}
+        if unknown:
+            raise JobError(f"{job.path}: key 'options.{key}': unknown character {sorted(unknown)[0]!r}")
+    if opts.arap_motion is not None and opts.arap_motion not in {m.name for m in job.motions}:
+        raise JobError(f"{job.path}: key 'options.arap_motion': unknown motion {opts.arap_motion!r}")
     ab1_motion, ab1_camera = (opts.ab1_clip or f"{job.motions[0].name}/{job.cameras[-1].name}").split("/")
     g = Graph()
     motions = motion_nodes(g, job)
@@ -62,17 +73,22 @@ def build(job: Job) -> Graph:
     col: dict[str, list[Node]] = {k: [] for k in ("prep", "clips", "contour", "inpaint", "classical", "classical_inp",
                                                   "thin", "coarse", "cut", "colorize", "ab2", "ab1_with", "ab1_prep",
                                                   "ab1_without", "fail_normal_render", "fail_normal",
-                                                  "fail_low_render", "fail_low")}
+                                                  "fail_low_render", "fail_low", "arap_prep", "arap_show",
+                                                  "arap_front", "arap_orbit", "study_prep", "study_key",
+                                                  "study_rest", "study_arap", "study_render", "study_styl")}
     ab2_rows = []
     for i, ch in enumerate(job.characters):
         c = character_chain(g, job, opts, i, ch)
         col["prep"].append(c.prepared)
         clips = {}
         for k, m in enumerate(job.motions):
-            for name, nodes in motion_chain(g, job, c, ch, m, k, motions[m.name]).items():
+            made = motion_chain(g, job, c, ch, m, k, motions[m.name])
+            for name, nodes in made.items():
                 g.target(name, nodes)
                 if name.count("/") == 2:
                     clips[name.split("/", 1)[1]] = nodes[0]
+            if opts.arap_characters is None or ch.name in opts.arap_characters:
+                _arap_baseline(g, job, opts, ch, c, m, made, col)
         col["clips"].extend(clips.values())
         col["contour"].append(c.inpainted.inputs["contour"])
         col["inpaint"].append(c.inpainted)
@@ -98,6 +114,39 @@ def build(job: Job) -> Graph:
             _low_edges(g, job, opts, ch, c, clips, ab1_motion, ab1_camera, col)
     _figures(g, job, opts, col, ab2_rows, list(clips))
     return g
+
+
+def _cameras(job: Job) -> tuple[str | None, str | None]:
+    """Names of the job's front camera (azimuth 0, elevation 0, fixed) and first orbiting camera, or None."""
+    front = next((c.name for c in job.cameras if not c.orbit and c.azimuth == 0 and c.elevation == 0), None)
+    return front, next((c.name for c in job.cameras if c.orbit), None)
+
+
+def _arap_baseline(g: Graph, job: Job, opts: PaperOptions, ch, c, m, made: dict[str, list[Node]],
+                   col: dict[str, list[Node]]) -> None:
+    """Add the 2D ARAP baseline of one character and motion, with what comparison_2d and the stand-ins read."""
+    front, orbit = _cameras(job)
+    if front is None:
+        return
+    where = f"{ch.name}/{m.name}"
+    enc = made[f"{where}/{front}"][0]
+    frames = enc.inputs["frames"]
+    fit = {"arap_2d": {"margin": frames.params.margin, "max_frames": frames.params.max_frames}}
+    arap = g.add("arap_2d", f"{where}/arap-2d", job.params_for("arap_2d", ch.params, m.params, fit),
+                 prepared=c.prepared, rig=c.rig, animation=made[where][0])
+    if m.name == (opts.arap_motion or job.motions[0].name):
+        col["arap_prep"].append(c.prepared)
+        col["arap_show"].append(arap)
+        col["arap_front"].append(enc)
+        if orbit is not None:
+            col["arap_orbit"].append(made[f"{where}/{orbit}"][0])
+    if not col["study_prep"] or col["study_prep"][-1] is not c.prepared:
+        col["study_prep"].append(c.prepared)
+        col["study_key"].append(c.keyframe)
+        col["study_rest"].append(c.rest)
+    col["study_arap"].append(arap)
+    col["study_render"].append(frames)
+    col["study_styl"].append(enc.inputs["stylized"])
 
 
 def _low_edges(g, job, opts, ch, c, clips, motion_name, camera, col) -> None:
@@ -133,7 +182,8 @@ def _figures(g: Graph, job: Job, opts: PaperOptions, col: dict[str, list[Node]],
         "synth_bipeds", {"synth_bipeds": {"start": seeds.start, "count": len(seeds)}}))
 
     def fig(task: str, **inputs) -> Node:
-        return g.add(task, "paper", job.params_for(task, {task: _labels(task, names, ab2_rows, clip_names, opts)}),
+        return g.add(task, "paper", job.params_for(task, {task: _labels(task, names, ab2_rows, clip_names, opts,
+                                                                      tuple(m.name for m in job.motions))}),
                      **inputs)
 
     figures = [
@@ -149,12 +199,18 @@ def _figures(g: Graph, job: Job, opts: PaperOptions, col: dict[str, list[Node]],
                            with_removal=col["ab1_with"]))
         figures.append(fig("fig_failure", normal_render=col["fail_normal_render"], normal=col["fail_normal"],
                            low_render=col["fail_low_render"], low=col["fail_low"]))
+    if col["arap_show"]:
+        figures.append(fig("fig_arap_comparison", prepared=col["arap_prep"], arap=col["arap_show"],
+                           front=col["arap_front"], orbit=col["arap_orbit"] or None))
+        figures.append(fig("fig_user_study", prepared=col["study_prep"], keyframe=col["study_key"],
+                           rest=col["study_rest"], arap=col["study_arap"], render=col["study_render"],
+                           stylized=col["study_styl"]))
     index = g.add("paper_index", "paper", job.params_for("paper_index"), figures=figures)
     g.target("paper", [index])
 
 
 def _labels(task: str, names: tuple[str, ...], ab2_rows: list[str], clip_names: list[str],
-            opts: PaperOptions) -> dict[str, Any]:
+            opts: PaperOptions, motion_names: tuple[str, ...]) -> dict[str, Any]:
     """Return the label params of a figure task (row and column names in input order)."""
     if task == "fig_teaser":
         return {"characters": names, "clips": tuple(clip_names)}
@@ -164,6 +220,11 @@ def _labels(task: str, names: tuple[str, ...], ab2_rows: list[str], clip_names: 
         return {"characters": tuple(n for n in names if n in opts.ablation_characters)}
     if task == "fig_failure":
         return {"characters": tuple(n for n in names if n in opts.ablation_characters), "low": opts.low_edge_threshold}
+    if task in ("fig_arap_comparison", "fig_user_study"):
+        chosen = tuple(n for n in names if opts.arap_characters is None or n in opts.arap_characters)
+        if task == "fig_user_study":
+            return {"characters": chosen, "motions": motion_names}
+        return {"characters": chosen, "motion": opts.arap_motion or motion_names[0]}
     if task == "paper_index":
         return {}
     return {"characters": names}

@@ -41,6 +41,11 @@ class Frame:
     rest_z: np.ndarray | None = None
 
 
+def canvas_side(side: int, margin: float) -> int:
+    """Side of the rendered canvas, pixels: the drawing's side times the margin, rounded to even."""
+    return 2 * round(side * margin / 2)
+
+
 def rest_points(frame: Frame) -> np.ndarray:
     """Return the (R, R, 3) float64 rest-pose position of each pixel's surface point, units of R
     (z is 0 for frames rendered without it, so front and back then coincide)."""

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 from spinup.errors import InputError
 from spinup.task import Field, Params, TaskContext, task
+from tasks.common.frames import canvas_side
 
 if TYPE_CHECKING:
     import numpy as np
@@ -104,11 +105,6 @@ def build_scene(rig: Path, mesh: Path, animation: Path | None, margin: float = 1
     rest = np.column_stack([verts[:, :2] / side, verts[:, 2] / side + 0.5])
     cam = bpy_render.setup(scene, ob, rest, canvas_side(side, margin))
     return scene, arm, cam, doc
-
-
-def canvas_side(side: int, margin: float) -> int:
-    """Side of the rendered canvas, pixels: the drawing's side times the margin, rounded to even."""
-    return 2 * round(side * margin / 2)
 
 
 def to_frame(raw: Any, params: EdgeParams, cam_dist: float, side: int) -> Any:

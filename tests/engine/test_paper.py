@@ -13,7 +13,9 @@ from conftest import EXAMPLES, spinup, statuses
 
 FIGURES = {"fig_teaser": "teaser", "fig_line_kinds": "line_kinds", "fig_contour_removal": "contour_removal",
            "fig_mesh_stages": "mesh_stages", "fig_geometry_ablation": "ab2_cut_thin",
-           "fig_contour_ablation": "ab1_contour_removal", "fig_failure": "failure_edge_threshold"}
+           "fig_contour_ablation": "ab1_contour_removal", "fig_failure": "failure_edge_threshold",
+           "fig_arap_comparison": "comparison_2d", "fig_user_study": "user_study"}
+STYLISED = {"fig_teaser", "fig_contour_ablation", "fig_failure", "fig_arap_comparison", "fig_user_study"}
 JOB = '''workflow = "workflows.paper"
 preset = "tiny"
 [options]
@@ -55,8 +57,20 @@ def test_every_figure_has_a_png_and_a_caption(built: Path):
     for task, name in FIGURES.items():
         assert (index / f"{name}.png").stat().st_size > 1000, name
         cap = (index / f"{name}.md").read_text()
-        assert cap.startswith("**Mirrors:** the paper's `fig:") and "Differs from the paper" in cap, name
+        assert cap.startswith(("**Mirrors:** the paper's `fig:", "**Mirrors:** the paper's §")), name
+        assert "Differs from the paper" in cap, name
         assert f"src='{name}.png'" in page, name
+
+
+def test_the_user_study_stand_ins_are_numbers_not_ratings(built: Path):
+    index = built / "out" / "paper" / "paper_index"
+    assert "not a user study" in (index / "user_study.md").read_text()
+    doc = json.loads(next((built / "out" / "paper").rglob("user_study.json")).read_text())
+    style = doc["characters"]["char1"]["style"]
+    assert set(style) == {"ours", "2D ARAP", "F (unstylised)"}
+    assert style["2D ARAP"]["l1"] == 0 and style["2D ARAP"]["ssim"] > 0.99  # at rest the 2D baseline is the drawing
+    motion = doc["characters"]["char1"]["motion"]["dab"]
+    assert all(0 <= motion[m]["pck"] <= 1 and motion[m]["frames"] > 0 for m in style)
 
 
 def test_the_index_opens_whole_in_chromium(built: Path):
@@ -75,7 +89,7 @@ def test_a_second_make_runs_nothing_and_a_style_change_redraws_only_stylised_fig
     ran = {t for (t, _), s in statuses(built / "r3.json").items() if s == "ran"}
     figures_ran = ran & set(FIGURES)
     assert "stylize" in ran and "fig_teaser" in figures_ran
-    assert figures_ran <= {"fig_teaser", "fig_contour_ablation", "fig_failure"}
+    assert figures_ran <= STYLISED and "arap_2d" not in ran
     assert not ran & {"fig_line_kinds", "fig_contour_removal", "fig_mesh_stages", "fig_geometry_ablation",
                       "train_texture", "train_outline", "render"}
     doc = json.loads((built / "r3.json").read_text())
