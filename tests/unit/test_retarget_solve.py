@@ -347,3 +347,13 @@ def test_unmapped_optional_bone_follows_its_parent_and_user_mapping_applies():
         assert not r.mapped[i] and np.isnan(r.src_dirs[:, i]).all()
         assert np.allclose(r.rotations[:, i], r.rotations[:, p])
     assert "LeftHand" not in r.consistency["bones"] and r.consistency["overall"]["bones"] == 19
+
+
+@pytest.mark.parametrize("name, group", [("LeftUpLeg", "legs"), ("RightForeArm", "arms"), ("Hips", "spine"),
+                                         ("Head", "head"), ("right_hip_b", "legs"), ("left_elbow2", "arms"),
+                                         ("hip", "spine"), ("torso", "spine"), ("left_ear", "head"),
+                                         ("tail", "spine"), ("right_foot_f", "legs"), ("left_hand3", "arms")])
+def test_bones_of_bipeds_and_joint_trees_fall_in_their_groups(name, group):
+    from tasks.motion.consistency import bone_group
+
+    assert bone_group(name) == group
