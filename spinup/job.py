@@ -72,6 +72,8 @@ class Character(_Strict):
     joints: Path | None = Field(None, description="2D joints in AnimatedDrawings char_cfg.yaml format")
     retarget: Path | None = Field(None, description="AnimatedDrawings retarget config (e.g. four_legs.yaml) "
                                   "for a non-biped joint tree")
+    shape: Path | None = Field(None, description="a coarse shape made elsewhere (PLY/OBJ mesh or sdf.npz) for "
+                               "[params.coarse_shape] backend = \"external\"")
     params: dict[str, dict[str, Any]] = Field(default_factory=dict, description="per-task overrides")
 
 
@@ -196,7 +198,7 @@ def _check(job: Job, path: Path) -> Job:
             if group == "characters" and item.name in RESERVED:
                 raise JobError(f"{path}: key 'characters[{i}].name': {item.name!r} is reserved; choose another name")
             updates = {}
-            for field in ("drawing", "mask", "joints", "bvh", "mapping", "retarget"):
+            for field in ("drawing", "mask", "joints", "bvh", "mapping", "retarget", "shape"):
                 p = getattr(item, field, None)
                 if p is None:
                     continue

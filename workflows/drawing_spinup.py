@@ -79,8 +79,10 @@ def geometry(g: Graph, job: Job, ch: Character, prep: Node, inp: Node, target: s
     def params(task: str, **fixed) -> object:
         return job.params_for(task, ch.params, {task: fixed} if fixed else {})
 
+    # a character's own shape file is an input only when given, so other characters' keys stay as they were
+    given = {"external": Source(ch.shape, f"characters[{ch.name}].shape")} if ch.shape else {}
     shape = shape or g.nodes.get(f"{ch.name}:coarse_shape") or g.add(
-        "coarse_shape", ch.name, params("coarse_shape"), prepared=prep, inpainted=inp)
+        "coarse_shape", ch.name, params("coarse_shape"), prepared=prep, inpainted=inp, **given)
     cut_target = shape.target if cut else target
     mesh = g.nodes.get(f"{cut_target}:cut") or g.add("cut", cut_target, params("cut", enabled=cut),
                                                     prepared=prep, shape=shape)

@@ -271,6 +271,9 @@ def command(add_parser) -> None:
     ev.add_argument("--sheet", type=Path, default=None, metavar="PNG",
                     help="motion: also render every clip from the front at 2 fps and write a contact sheet; "
                     "prepare: write the contact sheet of masks and joints")
+    ev.add_argument("--novel", action="store_true",
+                    help="style: score held-out views of synthetic characters against their ground truth "
+                    "(workflows/style_novel.toml; --seeds default 100000:100008, --sheet a JPEG/PNG)")
     ev.add_argument("-j", "--jobs", type=int, default=2)
     ev.set_defaults(handler=run_eval)
 
@@ -291,6 +294,10 @@ def run_eval(args) -> int:
             from workflows.prepare_report import prepare
 
             doc = prepare(open_store(args), executor, console, seeds=args.seeds or "100000:100096", sheet=args.sheet)
+        elif args.what == "style" and args.novel:
+            from workflows.style_novel import novel
+
+            doc = novel(open_store(args), executor, console, job=args.job, seeds=args.seeds, sheet=args.sheet)
         elif args.what == "style":
             doc = style(open_store(args), executor, console, job=args.job)
         elif args.what == "motion":
@@ -301,10 +308,11 @@ def run_eval(args) -> int:
         console.close()
         executor.close()
     from workflows.prepare_report import prepare_table
+    from workflows.style_novel import novel_table
 
     tables = {"contour": contour_table, "geometry": geometry_table, "motion": motion_table,
               "prepare": prepare_table, "style": style_table}
-    print(tables[args.what](doc))
+    print((novel_table if args.what == "style" and args.novel else tables[args.what])(doc))
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(doc, indent=1, sort_keys=True))

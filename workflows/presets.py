@@ -11,8 +11,9 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     # The task defaults: the paper's working resolution (512²) and our measured stage settings.
     "default": {},
     # The authors' settings where they differ from ours (kept for comparison runs): their U-Nets
-    # (RIC everywhere in U_texture, 7 blocks, 7x7 outer convs, L1 + LSGAN + perceptual, ~10k steps;
-    # hours per character on this CPU) and Canny-on-depth edges.
+    # (RIC everywhere in U_texture, 7 blocks, 7x7 outer convs, L1 + LSGAN + perceptual, ~10k steps,
+    # U_outline also on the keyframe over its rotated copy; hours per character on this CPU) and
+    # Canny-on-depth edges.
     "paper": {
         "render": {"edges": "depth_canny"},
         "train_texture": {"width": 32, "blocks": 7, "k_outer": 7, "smoothers": 2, "residual": False, "steps": 10000,
@@ -20,7 +21,8 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
                           "perceptual": "random", "holdout": 0.0, "rot90": False, "bf16": False, "ric": "all"},
         "train_outline": {"width": 32, "blocks": 7, "k_outer": 7, "smoothers": 2, "residual": False, "steps": 10000,
                           "batch": 40, "lr": 4e-4, "weight_decay": 1e-5, "w_l1": 4.0, "w_adv": 0.5, "w_perc": 6.0,
-                          "perceptual": "random", "holdout": 0.0, "rot90": False, "bf16": False, "ric": "none"},
+                          "perceptual": "random", "holdout": 0.0, "rot90": False, "bf16": False, "ric": "none",
+                          "overlap": True},
     },
     # Small images for end-to-end tests: every stage runs, in seconds.
     "tiny": {

@@ -20,20 +20,28 @@ def _rgb(path: Path) -> np.ndarray:
     return read_rgba(path, "style score input")[0]
 
 
+DARK_EDGE_LEVEL = 30  # the "F + plain dark edges" baseline's line colour, 8-bit levels
+
+
+def dark_edges(color: np.ndarray, edge: np.ndarray) -> np.ndarray:
+    """The baseline F + plain dark edges: (S, S, 3) uint8 `color` with the (S, S) bool `edge` grown to
+    2 px drawn in DARK_EDGE_LEVEL; returns (S, S, 3) uint8."""
+    import cv2
+    import numpy as np
+
+    lines = cv2.dilate(edge.astype(np.uint8), np.ones((2, 2), np.uint8)).astype(bool)
+    return np.where(lines[..., None], np.uint8(DARK_EDGE_LEVEL), color)
+
+
 def rest_scores(prepared: Path, inpainted: Path, keyframe: Path, stylized: Path) -> dict[str, dict[str, float]]:
     """Score the unstylised keyframe F, F with plain dark edges, the texture stage O' and the stylised O
     against the drawing."""
     from tasks.common.frames import read_frame
     from tasks.common.raster import read_prepared
 
-    import cv2
-    import numpy as np
-
     drawing, mask = read_prepared(prepared)
     f = read_frame(keyframe, 0)
-    # baseline: the render with plain dark lines on its edge map (2 px wide)
-    lines = cv2.dilate(f.edge.astype(np.uint8), np.ones((2, 2), np.uint8)).astype(bool)
-    inked = np.where(lines[..., None], np.uint8(30), f.color)
+    inked = dark_edges(f.color, f.edge)
     return {"plain": masked_scores(f.color, drawing, mask),
             "dark_edges": masked_scores(inked, drawing, mask),
             "texture": masked_scores(_rgb(Path(stylized) / "frames" / "0000_texture.png"), drawing, mask),
