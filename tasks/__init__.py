@@ -68,5 +68,7 @@ STAGES: dict[str, str] = {
     "fig_failure": "tasks.figures.style_figures",
     "fig_arap_comparison": "tasks.figures.baseline_figures",
     "fig_user_study": "tasks.figures.user_study",
+    "fig_ric_ablation": "tasks.figures.variant_figures",
+    "fig_two_stage": "tasks.figures.variant_figures",
     "paper_index": "tasks.figures.paper_index",
 }

@@ -14,6 +14,13 @@ wrong_shape = {blur = 8.0, grow = 8.0, min_half_depth = 24.0}   # coarse_shape o
 line_seeds = "100000:100002"         # synthetic bipeds (held-out seeds) shown with exact line labels
 arap_characters = ["char1"]          # the 2D ARAP baseline and the user-study stand-ins for these (default: all)
 arap_motion = "dab"                  # the motion comparison_2d shows (default: the first); the stand-ins use all
+head_down_bvh = "x.bvh"              # ab3's head-down clip (default: examples/motions/cartwheel.bvh)
+ab3_ric = "inner"                    # the RIC variant ab3 retrains U_texture with ("inner" or "all")
+
+For `ablation_characters` also: ab3 (U_texture trained again with RIC convolutions, and U_outline after
+it; both pairs stylise the head-down clip from the front camera) and the single-network variant
+(train_outline with `source = "render"`, run alone on the rest keyframe and on the ab1 clip's frames
+from the front and the first orbiting camera).
 
 The 2D baseline and the stand-ins need a front camera (azimuth 0, elevation 0, no orbit); without one
 they are left out. comparison_2d also shows the first orbiting camera's frames when there is one.
@@ -21,18 +28,20 @@ they are left out. comparison_2d also shows the first orbiting camera's frames w
 
 from __future__ import annotations
 
-from typing import Any
+from pathlib import Path
+from typing import Any, Literal
 
 from pydantic import Field
 
 from spinup.errors import JobError
-from spinup.graph import Graph, Node
-from spinup.job import Job
+from spinup.graph import Graph, Node, Source
+from spinup.job import Job, Motion
 from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
 from workflows.contour_training import parse_seeds
 from workflows.drawing_spinup import Options, character_chain, geometry, motion_chain, motion_nodes
 from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
 
+HEAD_DOWN = Path(__file__).resolve().parents[1] / "examples" / "motions" / "cartwheel.bvh"  # tasks.motion.cartwheel
 VARIANTS = {"no-cut-no-thin": (False, False), "only-cut": (True, False), "cut-and-thin": (True, True)}
 
 
@@ -48,6 +57,10 @@ class PaperOptions(Options):
     arap_characters: list[str] | None = Field(None, description="characters of the 2D ARAP baseline and the "
                                               "user-study stand-ins (default: all), names")
     arap_motion: str | None = Field(None, description="motion shown by comparison_2d (default: the first), name")
+    head_down_bvh: Path | None = Field(None, description="ab3's head-down motion (default: the bundled "
+                                       "examples/motions/cartwheel.bvh), BVH file")
+    ab3_ric: Literal["inner", "all"] = Field("inner", description="RIC convolutions of ab3's second U_texture "
+                                             "(\"all\" is ~14x slower per step on a CPU), name")
 
 
 def _variants(g: Graph, job: Job, ch, prep: Node, inp: Node, shape: Node | None, prefix: str) -> list[Node]:
@@ -75,8 +88,12 @@ def build(job: Job) -> Graph:
                                                   "ab1_without", "fail_normal_render", "fail_normal",
                                                   "fail_low_render", "fail_low", "arap_prep", "arap_show",
                                                   "arap_front", "arap_orbit", "study_prep", "study_key",
-                                                  "study_rest", "study_arap", "study_render", "study_styl")}
+                                                  "study_rest", "study_arap", "study_render", "study_styl",
+                                                  "ab3_prep", "ab3_render", "ab3_plain", "ab3_ric", "ab3_plain_rest",
+                                                  "ab3_ric_rest", "single_prep",
+                                                  "two_stage", "single")}
     ab2_rows = []
+    head_down = _head_down(g, job, opts) if opts.ablation_characters else None
     for i, ch in enumerate(job.characters):
         c = character_chain(g, job, opts, i, ch)
         col["prep"].append(c.prepared)
@@ -112,6 +129,8 @@ def build(job: Job) -> Graph:
         if ch.name in opts.ablation_characters:
             _ablate_contours(g, job, opts, i, ch, motions, clips, ab1_motion, ab1_camera, col)
             _low_edges(g, job, opts, ch, c, clips, ab1_motion, ab1_camera, col)
+            _ric_variant(g, job, opts, c, ch, head_down, col)
+            _single_network(g, job, c, ch, clips, ab1_motion, col)
     _figures(g, job, opts, col, ab2_rows, list(clips))
     return g
 
@@ -149,6 +168,58 @@ def _arap_baseline(g: Graph, job: Job, opts: PaperOptions, ch, c, m, made: dict[
     col["study_styl"].append(enc.inputs["stylized"])
 
 
+def _head_down(g: Graph, job: Job, opts: PaperOptions) -> tuple[Motion, Node]:
+    """Add read_motion for ab3's head-down clip; return its Motion entry and node."""
+    path = job.resolve(opts.head_down_bvh) if opts.head_down_bvh else HEAD_DOWN
+    if not path.is_file():
+        raise JobError(f"{job.path}: key 'options.head_down_bvh': file not found: {path}; expected a BVH "
+                       "(python -m tasks.motion.cartwheel writes the default one)")
+    m = Motion(name="head-down", bvh=path)
+    return m, g.add("read_motion", "motions/head-down", job.params_for("read_motion"),
+                    bvh=Source(path, "options.head_down_bvh"))
+
+
+def _ric_variant(g: Graph, job: Job, opts: PaperOptions, c, ch, head_down: tuple[Motion, Node],
+                 col: dict[str, list[Node]]) -> None:
+    """Add ab3: both U-Nets trained again with RIC in U_texture; both pairs stylise the head-down front clip."""
+    front, _ = _cameras(job)
+    if front is None:
+        return
+    m, motion = head_down
+    front_only = job.model_copy(update={"cameras": [next(k for k in job.cameras if k.name == front)]})
+    enc = motion_chain(g, front_only, c, ch, m, 0, motion)[f"{ch.name}/{m.name}/{front}"][0]
+    where = f"{ch.name}/ric-{opts.ab3_ric}"
+    ric = {"train_texture": {"ric": opts.ab3_ric}}
+    tex = g.add("train_texture", where, job.params_for("train_texture", ch.params, ric), **c.texture.inputs)
+    outl = g.add("train_outline", where, c.outline.params, **{**c.outline.inputs, "texture": tex})
+    plain = enc.inputs["stylized"]
+    col["ab3_prep"].append(c.prepared)
+    col["ab3_plain_rest"].append(c.rest)
+    col["ab3_ric_rest"].append(g.add("stylize", where, c.rest.params, frames=c.keyframe, texture=tex, outline=outl))
+    col["ab3_render"].append(enc.inputs["frames"])
+    col["ab3_plain"].append(plain)
+    col["ab3_ric"].append(g.add("stylize", f"{plain.target}/ric-{opts.ab3_ric}", plain.params,
+                                frames=plain.inputs["frames"], texture=tex, outline=outl))
+
+
+def _single_network(g: Graph, job: Job, c, ch, clips: dict[str, Node], motion_name: str,
+                    col: dict[str, list[Node]]) -> None:
+    """Add one U-Net from the flat render F to the drawing (no U_texture), run alone on the rest keyframe and on
+    the `motion_name` clip from the front and the first orbiting camera, beside the two-stage results."""
+    where = f"{ch.name}/single-network"
+    params = job.params_for("train_outline", ch.params, {"train_outline": {"source": "render"}})
+    net = g.add("train_outline", where, params, **{**c.outline.inputs, "texture": None})
+    two, one = [c.rest], [g.add("stylize", where, c.rest.params, frames=c.keyframe, texture=None, outline=net)]
+    for cam in (n for n in _cameras(job) if n is not None):
+        styl = clips[f"{motion_name}/{cam}"].inputs["stylized"]
+        two.append(styl)
+        one.append(g.add("stylize", f"{styl.target}/single-network", styl.params, frames=styl.inputs["frames"],
+                         texture=None, outline=net))
+    col["single_prep"].append(c.prepared)
+    col["two_stage"].extend(two)
+    col["single"].extend(one)
+
+
 def _low_edges(g, job, opts, ch, c, clips, motion_name, camera, col) -> None:
     """Add the ab1 clip rendered again at a too-low edge threshold (the failure-case figure)."""
     enc = clips[f"{motion_name}/{camera}"]
@@ -183,7 +254,8 @@ def _figures(g: Graph, job: Job, opts: PaperOptions, col: dict[str, list[Node]],
 
     def fig(task: str, **inputs) -> Node:
         return g.add(task, "paper", job.params_for(task, {task: _labels(task, names, ab2_rows, clip_names, opts,
-                                                                      tuple(m.name for m in job.motions))}),
+                                                                      tuple(m.name for m in job.motions),
+                                                                      tuple(n for n in _cameras(job) if n))}),
                      **inputs)
 
     figures = [
@@ -199,6 +271,15 @@ def _figures(g: Graph, job: Job, opts: PaperOptions, col: dict[str, list[Node]],
                            with_removal=col["ab1_with"]))
         figures.append(fig("fig_failure", normal_render=col["fail_normal_render"], normal=col["fail_normal"],
                            low_render=col["fail_low_render"], low=col["fail_low"]))
+    if col["ab3_prep"]:
+        figures.append(fig("fig_ric_ablation", prepared=col["ab3_prep"], render=col["ab3_render"],
+                           plain=col["ab3_plain"], ric=col["ab3_ric"], plain_rest=col["ab3_plain_rest"],
+                           ric_rest=col["ab3_ric_rest"]))
+        g.target("paper/ab3", figures[-1:])
+    if col["single_prep"]:
+        figures.append(fig("fig_two_stage", prepared=col["single_prep"], two_stage=col["two_stage"],
+                           single=col["single"]))
+        g.target("paper/two-stage", figures[-1:])
     if col["arap_show"]:
         figures.append(fig("fig_arap_comparison", prepared=col["arap_prep"], arap=col["arap_show"],
                            front=col["arap_front"], orbit=col["arap_orbit"] or None))
@@ -210,7 +291,7 @@ def _figures(g: Graph, job: Job, opts: PaperOptions, col: dict[str, list[Node]],
 
 
 def _labels(task: str, names: tuple[str, ...], ab2_rows: list[str], clip_names: list[str],
-            opts: PaperOptions, motion_names: tuple[str, ...]) -> dict[str, Any]:
+            opts: PaperOptions, motion_names: tuple[str, ...], cameras: tuple[str, ...] = ()) -> dict[str, Any]:
     """Return the label params of a figure task (row and column names in input order)."""
     if task == "fig_teaser":
         return {"characters": names, "clips": tuple(clip_names)}
@@ -218,6 +299,12 @@ def _labels(task: str, names: tuple[str, ...], ab2_rows: list[str], clip_names: 
         return {"rows": tuple(ab2_rows)}
     if task == "fig_contour_ablation":
         return {"characters": tuple(n for n in names if n in opts.ablation_characters)}
+    if task == "fig_ric_ablation":
+        return {"characters": tuple(n for n in names if n in opts.ablation_characters), "ric": opts.ab3_ric}
+    if task == "fig_two_stage":
+        motion = opts.ab1_clip.split("/")[0] if opts.ab1_clip else motion_names[0]
+        return {"characters": tuple(n for n in names if n in opts.ablation_characters),
+                "clips": tuple(f"{motion}/{c}" for c in cameras)}
     if task == "fig_failure":
         return {"characters": tuple(n for n in names if n in opts.ablation_characters), "low": opts.low_edge_threshold}
     if task in ("fig_arap_comparison", "fig_user_study"):

@@ -7,6 +7,7 @@ frames/{i:04d}_texture.png (O' = U_texture(F, G_mask, G_pos), RGB) and frames/{i
 pixels), plus stylized.json {count, size, fps}. Frames go through the nets `batch` at a time, in clip
 order; with `temporal` > 0 each O is blended with the previous frame's along the surface
 (tasks.style.temporal), away from G_edge, so texture strokes stay put instead of shimmering.
+Without `texture`, `outline` must be a single network (train_outline `source = "render"`): O' = F.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from spinup.errors import InputError
 from spinup.task import Field, Params, TaskContext, task
 
 
@@ -38,24 +40,34 @@ class StylizeParams(Params):
 def stylize_frames(tex, outl, frames: list, bf16: bool = False, batch: int = 2, crop: int | None = None):
     """Run both nets on a list of tasks.common.frames.Frame; returns (O' list, O list) of (R, R, 3) uint8.
 
-    `crop` (pixels beyond the nets' reach, or None for full frames): see tasks.style.style_training.infer."""
+    `crop` (pixels beyond the nets' reach, or None for full frames): see tasks.style.style_training.infer.
+    `tex` None: `outl` is a single network reading F (O' = F)."""
     import numpy as np
 
     from tasks.style.style_net import receptive_radius
     from tasks.style.style_training import infer, outline_input, texture_input, to_uint8
 
-    x1 = np.stack([texture_input(f.color, f.mask, f.pos) for f in frames])
-    # U_outline reads O' up to its own reach beyond the box it keeps: O' must be exact that far too
-    crop1 = None if crop is None else crop + receptive_radius(outl.config)
-    o1 = to_uint8(infer(tex, x1, batch=batch, bf16=bf16, crop=crop1))
+    if tex is None:
+        o1 = np.stack([f.color for f in frames])
+    else:
+        x1 = np.stack([texture_input(f.color, f.mask, f.pos) for f in frames])
+        # U_outline reads O' up to its own reach beyond the box it keeps: O' must be exact that far too
+        crop1 = None if crop is None else crop + receptive_radius(outl.config)
+        o1 = to_uint8(infer(tex, x1, batch=batch, bf16=bf16, crop=crop1))
     x2 = np.stack([outline_input(o, f.edge, f.mask, f.pos) for o, f in zip(o1, frames)])
     o2 = to_uint8(infer(outl, x2, batch=batch, bf16=bf16, crop=crop))
     return list(o1), list(o2)
 
 
-@task(params=StylizeParams, inputs=("frames", "texture", "outline"), outputs=("stylized.json",),
+def _single(outline: Path) -> bool:
+    """Whether `outline` (a train_outline output) is a single network trained on F (source = "render")."""
+    doc = Path(outline) / "train.json"
+    return doc.is_file() and json.loads(doc.read_text()).get("source") == "render"
+
+
+@task(params=StylizeParams, inputs=("frames", "outline"), optional=("texture",), outputs=("stylized.json",),
       libraries=("torch", "numpy", "opencv-contrib-python-headless"))
-def stylize(ctx: TaskContext, params: StylizeParams, frames: Path, texture: Path, outline: Path) -> None:
+def stylize(ctx: TaskContext, params: StylizeParams, frames: Path, texture: Path | None, outline: Path) -> None:
     """Stylise every frame of `frames` with the trained U_texture and U_outline; write PNGs and stylized.json."""
     import cv2
     import numpy as np
@@ -73,7 +85,12 @@ def stylize(ctx: TaskContext, params: StylizeParams, frames: Path, texture: Path
     depth_scale = float(index.get("depth_scale", 1.0))  # read frames.json once, not per frame
     side = float(index.get("drawing_side", index["size"]))
     memory = None
-    tex, outl = load_weights(texture, "texture"), load_weights(outline, "outline")
+    if (texture is None) != _single(outline):
+        raise InputError(f"texture: {'missing' if texture is None else 'given'}, but outline was trained with "
+                         f"source = {'render' if _single(outline) else 'texture'}; expected a texture net exactly "
+                         "for the two stages")
+    tex = None if texture is None else load_weights(texture, "texture")
+    outl = load_weights(outline, "outline")
     out = ctx.out / "frames"
     out.mkdir(parents=True, exist_ok=True)
     starts = range(0, count, params.batch)

@@ -1,18 +1,18 @@
 """Temporal stabilisation of stylised frames: blend each frame with the previous one along the surface.
 
-The U-Nets see each frame alone, so texture strokes shimmer as the character moves. A pixel of
-frame t is matched to the pixel of frame t-1 showing the same surface point (nearest rest-pose
-position in 3D, within `tol` pixels: G_pos alone is 2D and would match the front with the back) and takes `weight` of that pixel's stabilised colour: an exponential
-moving average that follows the surface, not the screen. Strokes near G_edge depend on the view
-(silhouette and occlusion contours slide over the surface as it turns), so within `edge_band`
-pixels of an edge the network's own output is kept, and only pixels twice that far from the
-previous frame's edges lend (a stroke overhangs its edge: an arm's outline lies over the chest, and
-once the arm moves, the chest must not keep it). A pixel lends only if its
-view saw the surface about as finely as the current one (its footprint, the rest-pose area under
-one pixel, is at most `FOOTPRINT_RATIO` times the borrower's): a surface seen at a grazing angle
-has gaps between its pixels, and borrowing across them would print dotted trails of old strokes.
-For the same reason a borrowing pixel's share is scaled by how many of its 5x5 neighbours also
-found a match: scattered matches blend faintly, whole regions fully.
+The U-Nets see each frame alone, so texture strokes shimmer as the character moves. A pixel of frame
+t is matched to the pixel of frame t-1 showing the same surface point (nearest rest-pose position in
+3D, within `tol` pixels: G_pos alone is 2D and would match the front with the back) and takes
+`weight` of that pixel's stabilised colour: an exponential moving average that follows the surface,
+not the screen. Strokes near G_edge depend on the view (silhouette and occlusion contours slide over
+the surface as it turns), so within `edge_band` pixels of an edge the network's own output is kept,
+and only pixels twice that far from the previous frame's edges lend (a stroke overhangs its edge: an
+arm's outline lies over the chest, and once the arm moves, the chest must not keep it). A pixel
+lends only if its view saw the surface about as finely as the current one (its footprint, the
+rest-pose area under one pixel, is at most `FOOTPRINT_RATIO` times the borrower's): a surface seen
+at a grazing angle has gaps between its pixels, and borrowing across them would print dotted trails
+of old strokes. For the same reason a borrowing pixel's share is scaled by how many of its 5x5
+neighbours also found a match: scattered matches blend faintly, whole regions fully.
 """
 
 from __future__ import annotations

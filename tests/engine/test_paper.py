@@ -14,14 +14,20 @@ from conftest import EXAMPLES, spinup, statuses
 FIGURES = {"fig_teaser": "teaser", "fig_line_kinds": "line_kinds", "fig_contour_removal": "contour_removal",
            "fig_mesh_stages": "mesh_stages", "fig_geometry_ablation": "ab2_cut_thin",
            "fig_contour_ablation": "ab1_contour_removal", "fig_failure": "failure_edge_threshold",
-           "fig_arap_comparison": "comparison_2d", "fig_user_study": "user_study"}
-STYLISED = {"fig_teaser", "fig_contour_ablation", "fig_failure", "fig_arap_comparison", "fig_user_study"}
+           "fig_arap_comparison": "comparison_2d", "fig_user_study": "user_study", "fig_ric_ablation": "ab3_ric",
+           "fig_two_stage": "two_stage"}
+STYLISED = {"fig_teaser", "fig_contour_ablation", "fig_failure", "fig_arap_comparison", "fig_user_study",
+            "fig_ric_ablation", "fig_two_stage"}
 JOB = '''workflow = "workflows.paper"
 preset = "tiny"
 [options]
 ablation_characters = ["char1"]
 [params.synth_bipeds]
 resolution = 128
+[params.train_texture]   # 5 trainings with ab3's and two_stage's variants: a third of tiny's steps each
+steps = 40
+[params.train_outline]
+steps = 40
 [params.stylize]
 alpha_grow = {grow}
 [[characters]]
@@ -79,6 +85,14 @@ def test_the_index_opens_whole_in_chromium(built: Path):
     got = check(built / "out" / "paper" / "paper_index" / "index.html", built / "shot.png")
     assert got["images"] == len(FIGURES) and got["bad_images"] == [] and got["outside_requests"] == []
     assert got["screenshot_std"] > 10
+
+
+def test_the_variants_are_scored(built: Path):
+    out = built / "out" / "paper"
+    two = json.loads(next(out.rglob("two_stage.json")).read_text())["characters"]["char1"]
+    assert set(two) == {"two-stage", "single net"} and all(0 < v["ssim"] <= 1 for v in two.values())
+    ab3 = json.loads(next(out.rglob("ab3_ric.json")).read_text())
+    assert ab3["ric"] == "inner" and set(ab3["characters"]["char1"]) == {"frames", "plain + rot90", "RIC inner"}
 
 
 def test_a_second_make_runs_nothing_and_a_style_change_redraws_only_stylised_figures(built: Path):
