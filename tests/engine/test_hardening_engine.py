@@ -4,7 +4,6 @@ overwritten or written outside the folders they named; every object a task gets 
 from __future__ import annotations
 
 import concurrent.futures as cf
-import json
 import os
 from pathlib import Path
 

@@ -6,7 +6,6 @@ exception (a traceback). Deterministic (derandomize) and bounded: N_CASES exampl
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import pytest
 
