@@ -286,7 +286,9 @@ BUNDLED = {"dab": ("fair", FAIR_SEGMENTS, [[1, 0, 0], [0, 0, 1], [0, -1, 0]]),
            "jumping": ("fair", FAIR_SEGMENTS, [[1, 0, 0], [0, 0, 1], [0, -1, 0]]),
            "wave_hello": ("fair", FAIR_SEGMENTS, [[1, 0, 0], [0, 0, 1], [0, -1, 0]]),
            "zombie": ("fair", FAIR_SEGMENTS, [[1, 0, 0], [0, 0, 1], [0, -1, 0]]),
-           "jumping_jacks": ("cmu_animated_drawings", CMU_SEGMENTS, np.eye(3))}
+           "jumping_jacks": ("cmu_animated_drawings", CMU_SEGMENTS, np.eye(3)),
+           # the head-down ab3 clip: jumping_jacks rolled 360° about the viewing axis (tasks/motion/cartwheel.py)
+           "cartwheel": ("cmu_animated_drawings", CMU_SEGMENTS, np.eye(3))}
 GROUP = {"Shoulder": "arms", "Arm": "arms", "Hand": "arms", "Leg": "legs", "Foot": "legs", "Spine": "spine", "Neck": "spine"}
 # docs/rig-retarget-render.md: the independent check gives <= 2e-6 degrees on every bundled motion (the float64
 # arccos floor; any real error is orders above it). Every bone on every frame is held to 5x that, not only the mean.
@@ -325,7 +327,7 @@ def test_bundled_motions_map_fully_and_retarget_consistently():
         ind = independent_consistency(bvh, r, segments, M)
         assert all(mean <= 3.0 and worst <= WORST_DEG for mean, worst in ind.values()), (stem, ind)
         report[stem] = ind
-        assert lowest_foot(r).min() >= 56.0 - 1e-9 and 0.5 < r.scale / 7.5 < 1.5 or stem == "jumping_jacks"
+        assert lowest_foot(r).min() >= 56.0 - 1e-9 and 0.5 < r.scale / 7.5 < 1.5 or stem in ("jumping_jacks", "cartwheel")
     print(report)
 
 
