@@ -50,6 +50,23 @@ def rest_scores(prepared: Path, inpainted: Path, keyframe: Path, stylized: Path)
                                                      _rgb(Path(inpainted) / "inpainted.png"), mask)}
 
 
+def surface_matches(prev, cur, side: float, tol: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
+    """Match the mask pixels of frame `cur` to those of frame `prev` (tasks.common.frames.Frame) that
+    show the same surface point: nearest rest-pose position in 3D within `tol` pixels of a `side`-pixel
+    drawing. Returns (K,) bool `ok` over cur's K mask pixels and (K,) indices into prev's."""
+    import numpy as np
+    from scipy.spatial import cKDTree
+
+    from tasks.common.frames import rest_points
+
+    a, b = rest_points(prev)[prev.mask] * side, rest_points(cur)[cur.mask] * side
+    if not len(a) or not len(b):
+        return np.zeros(len(b), bool), np.zeros(len(b), np.int64)
+    d, j = cKDTree(a).query(b, distance_upper_bound=tol)
+    ok = np.isfinite(d)
+    return ok, np.where(ok, j, 0)
+
+
 def flicker(frames: Path, stylized: Path, tol: float = 0.5) -> dict[str, float]:
     """Mean colour change (8-bit levels) of matched surface points between consecutive frames.
 
@@ -57,9 +74,8 @@ def flicker(frames: Path, stylized: Path, tol: float = 0.5) -> dict[str, float]:
     in 3D, if within `tol` pixels (G_pos alone is 2D: it would match the front with the back as the
     character turns); the same matches score the unstylised F (the render's own change)."""
     import numpy as np
-    from scipy.spatial import cKDTree
 
-    from tasks.common.frames import read_frame, read_index, rest_points
+    from tasks.common.frames import read_frame, read_index
 
     idx = read_index(frames)
     n, side = idx["count"], float(idx.get("drawing_side", idx["size"]))
@@ -68,10 +84,9 @@ def flicker(frames: Path, stylized: Path, tol: float = 0.5) -> dict[str, float]:
     for i in range(n):
         f = read_frame(frames, i)
         o = _rgb(Path(stylized) / "frames" / f"{i:04d}_stylized.png")
-        cur = (rest_points(f)[f.mask] * side, f.color[f.mask].astype(np.float64), o[f.mask].astype(np.float64))
-        if prev is not None and len(prev[0]) and len(cur[0]):
-            d, j = cKDTree(prev[0]).query(cur[0], distance_upper_bound=tol)
-            ok = np.isfinite(d)
+        cur = (f, f.color[f.mask].astype(np.float64), o[f.mask].astype(np.float64))
+        if prev is not None:
+            ok, j = surface_matches(prev[0], f, side, tol)
             if ok.any():
                 plain.append(np.abs(cur[1][ok] - prev[1][j[ok]]).mean())
                 styl.append(np.abs(cur[2][ok] - prev[2][j[ok]]).mean())

@@ -90,6 +90,11 @@ def write_figure(out: Path, name: str, img: np.ndarray, caption: str) -> None:
     (Path(out) / f"{name}.md").write_text(caption.strip() + "\n", encoding="utf-8")
 
 
+def spread(count: int, n: int) -> list[int]:
+    """Return `n` frame indices evenly spaced over a clip of `count` frames (centres of n equal parts)."""
+    return [min(count - 1, int(count / n * (k + 0.5))) for k in range(n)]
+
+
 def members(listed: Path) -> list[Path]:
     """Return the directories of a list input (<name>/0, <name>/1, ...) in order."""
     return sorted((p for p in Path(listed).iterdir() if p.is_dir()), key=lambda p: int(p.name))

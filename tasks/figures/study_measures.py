@@ -39,29 +39,19 @@ def ink(rgb: np.ndarray, region: np.ndarray, level: float) -> np.ndarray:
     return (cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY) < level) & region
 
 
-def stroke_f1(pred: np.ndarray, truth: np.ndarray, tol: float) -> float:
-    """F1 of (H, W) bool ink `pred` against `truth`, a pixel matched when the other has ink within `tol` px."""
-    from scipy import ndimage as ndi
-
-    if not pred.any() or not truth.any():
-        return float(pred.any() == truth.any())
-    p = float((ndi.distance_transform_edt(~truth)[pred] <= tol).mean())
-    r = float((ndi.distance_transform_edt(~pred)[truth] <= tol).mean())
-    return 2 * p * r / max(p + r, 1e-12)
-
-
 def rest_scores(img: np.ndarray, drawing: np.ndarray, mask: np.ndarray, level: float, tol: float) -> dict:
     """PSNR, SSIM, L1 (tasks.common.scores.masked_scores) and stroke F1 of a rest-pose (R, R, 3) frame vs the drawing."""
     import cv2
     import numpy as np
 
     from tasks.common.scores import masked_scores
+    from tasks.evaluation.novel_scores import stroke_f1
 
     # Outside the mask every method shows its own background: give SSIM's windows the drawing's there,
     # so only what differs inside the character counts.
     out = masked_scores(np.where(mask[..., None], img, drawing), drawing, mask)
     band = cv2.dilate(mask.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)  # outlines may sit just outside
-    out["stroke_f1"] = round(stroke_f1(ink(img, band, level), ink(drawing, band, level), tol), 4)
+    out["stroke_f1"] = stroke_f1(ink(img, band, level), ink(drawing, band, level), tol)["f1"]
     return out
 
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from spinup.task import Field, Params, TaskContext, task
 from tasks.figures.captions import caption
-from tasks.figures.compose import members, panel, read_rgb, row, stack, write_figure
+from tasks.figures.compose import members, panel, read_rgb, row, spread, stack, write_figure
 
 
 class TeaserParams(Params):
@@ -21,10 +21,7 @@ class TeaserParams(Params):
 def pick_frames(encode: Path, n: int) -> list[Path]:
     """Return `n` evenly spaced frame PNGs of an encode output (png/0000.png, ...)."""
     frames = sorted((Path(encode) / "png").glob("*.png"))
-    if not frames:
-        return []
-    step = len(frames) / n
-    return [frames[min(len(frames) - 1, int(step * (k + 0.5)))] for k in range(n)]
+    return [frames[i] for i in spread(len(frames), n)] if frames else []
 
 
 @task(params=TeaserParams, inputs=("prepared", "clips"), outputs=("teaser.png", "teaser.md"),

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 
 from spinup.task import Field, Params, TaskContext, task
 from tasks.figures.captions import caption
-from tasks.figures.compose import members, panel, read_rgb, row, stack, write_figure
+from tasks.figures.compose import members, panel, read_rgb, row, spread, stack, write_figure
 
 if TYPE_CHECKING:
     import numpy as np
@@ -24,11 +24,6 @@ def _frame(stylized: Path, i: int) -> tuple[np.ndarray, np.ndarray]:
 
 def _count(stylized: Path) -> int:
     return int(json.loads((Path(stylized) / "stylized.json").read_text())["count"])
-
-
-def _spread(count: int, n: int) -> list[int]:
-    """`n` frame indices evenly spaced over a clip of `count` frames (the teaser's spacing)."""
-    return [min(count - 1, int(count / n * (k + 0.5))) for k in range(n)]
 
 
 def _box(alphas: list[np.ndarray], margin: int = 8) -> tuple[slice, slice]:
@@ -152,7 +147,7 @@ def fig_two_stage(ctx: TaskContext, params: TwoStageParams, prepared: Path, two_
             panels = [drawing, panel(rest[_box([alpha])], f"{label}: rest", h)]
             for j, s in enumerate(styls[1:]):
                 clip = params.clips[j] if j < len(params.clips) else f"clip {j}"
-                got = [_frame(s, i) for i in _spread(_count(s), params.frames)]
+                got = [_frame(s, i) for i in spread(_count(s), params.frames)]
                 box = _box([a for _, a in got])  # alpha is the render's mask: the same box for both variants
                 panels += [panel(rgb[box], clip if m == 0 else "", h) for m, (rgb, _) in enumerate(got)]
             rows.append(row(panels, name))

@@ -85,9 +85,10 @@ def stylize(ctx: TaskContext, params: StylizeParams, frames: Path, texture: Path
     depth_scale = float(index.get("depth_scale", 1.0))  # read frames.json once, not per frame
     side = float(index.get("drawing_side", index["size"]))
     memory = None
-    if (texture is None) != _single(outline):
+    single = _single(outline)
+    if (texture is None) != single:
         raise InputError(f"texture: {'missing' if texture is None else 'given'}, but outline was trained with "
-                         f"source = {'render' if _single(outline) else 'texture'}; expected a texture net exactly "
+                         f"source = {'render' if single else 'texture'}; expected a texture net exactly "
                          "for the two stages")
     tex = None if texture is None else load_weights(texture, "texture")
     outl = load_weights(outline, "outline")

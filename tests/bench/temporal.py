@@ -29,19 +29,15 @@ JOB = REPO / "workflows" / "regress.toml"
 
 def matched_change(frames: list, seqs: list, side: float, interior_band: int | None, tol: float = 0.5) -> list[float]:
     """Mean |change| per sequence of each surface point seen in consecutive frames (3-D rest-pose match)."""
-    from scipy.spatial import cKDTree
-
-    from tasks.common.frames import rest_points
+    from tasks.evaluation.style_scores import surface_matches
     from tasks.style.temporal import lendable
 
     res: list[list[float]] = [[] for _ in seqs]
     for t in range(1, len(frames)):
         a, b = frames[t - 1], frames[t]
-        pa, pb = rest_points(a)[a.mask] * side, rest_points(b)[b.mask] * side
-        if not len(pa) or not len(pb):
+        ok, j = surface_matches(a, b, side, tol)
+        if not ok.any():
             continue
-        d, j = cKDTree(pa).query(pb, distance_upper_bound=tol)
-        ok = np.isfinite(d)
         if interior_band is not None:
             inside_b = lendable(b.mask, b.edge, interior_band)[b.mask]
             inside_a = lendable(a.mask, a.edge, interior_band)[a.mask]
