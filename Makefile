@@ -58,6 +58,7 @@ bench: $(STAMP)
 	$(PY) -m tests.bench.timing
 	$(PY) -m tests.bench.clip
 	$(PY) -m tests.bench.temporal
+	$(PY) -m tests.bench.framing
 
 # Reproduce the shipped contour-detector weights (synthetic data -> train -> evaluate, all cached).
 weights: $(STAMP)

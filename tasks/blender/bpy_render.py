@@ -98,6 +98,24 @@ def place_camera(cam_ob: Any, side: float, azimuth: float, elevation: float, cen
     return dist
 
 
+def resize(scene: Any, size: int) -> None:
+    """Set the square canvas side, pixels."""
+    scene.render.resolution_x = scene.render.resolution_y = int(size)
+
+
+def evaluated_vertices(ob: Any) -> np.ndarray:
+    """Return the (V, 3) world positions of `ob`'s vertices as deformed at the current frame."""
+    import bpy
+    import numpy as np
+
+    ev = ob.evaluated_get(bpy.context.evaluated_depsgraph_get())
+    me = ev.data
+    co = np.empty(len(me.vertices) * 3, np.float32)
+    me.vertices.foreach_get("co", co)
+    m = np.array(ev.matrix_world, np.float64)
+    return co.reshape(-1, 3).astype(np.float64) @ m[:3, :3].T + m[:3, 3]
+
+
 def render(scene: Any) -> RawFrame:
     """Render the current frame of the scene and read its layers back."""
     import bpy

@@ -57,7 +57,7 @@ def fig_user_study(ctx: TaskContext, params: UserStudyParams, prepared: Path, ke
     """Write user_study.json and a table PNG: per character, style and motion measures of the three methods."""
     import numpy as np
 
-    from tasks.common.frames import read_color, read_index
+    from tasks.common.frames import framing_shift, read_color, read_index
     from tasks.common.raster import read_prepared
     from tasks.common.shipped import shipped
     from tasks.evaluation.joint_scores import character_height
@@ -81,14 +81,19 @@ def fig_user_study(ctx: TaskContext, params: UserStudyParams, prepared: Path, ke
         style = {m: rest_scores(img, drawing, mask, level, params.tol) for m, img in rest_imgs.items()}
         motions: dict = {}
         for j, (a, r, s) in enumerate(clips[c * per:(c + 1) * per]):
-            n = int(read_index(r)["count"])
+            index = read_index(r)
+            n = int(index["count"])
             with np.load(a / "arap.npz") as z:
                 names, targets = [str(x) for x in z["handle_names"]], z["targets"][:n]
+            # the 2D baseline keeps the fixed framing; a render that was fitted or followed is shifted
+            moved = targets + framing_shift(index, int(index.get("drawing_side", len(drawing))),
+                                            int(read_index(a)["size"]))[:, None]
             frames = {"ours": [_rgba(s / "frames" / f"{i:04d}_stylized.png") for i in range(n)],
                       "2D ARAP": [_rgba(a / f"{i:04d}_color.png") for i in range(n)],
                       "F (unstylised)": [_f_frame(r, i) for i in range(n)]}
             motions[params.motions[j] if j < len(params.motions) else str(j)] = {
-                m: _clip(f, targets, names, level, height, weights) for m, f in frames.items()}
+                m: _clip(f, targets if m == "2D ARAP" else moved, names, level, height, weights)
+                for m, f in frames.items()}
         for m in METHODS:
             shares = [v[m]["ink_share"] for v in motions.values()]
             style[m]["ink_ratio"] = round(float(np.mean(shares)) / base, 4) if base > 0 and shares else float("nan")

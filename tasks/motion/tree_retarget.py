@@ -200,6 +200,32 @@ def default_mapping(rig: Mapping, smap_joints: Mapping[str, str]) -> tuple[dict[
 # ----------------------------------------------------------------------------- solve
 
 
+def _leg_ratio(offset: dict | None, bones: tuple[str, ...], t0: np.ndarray, resolve, ref: np.ndarray
+               ) -> float | None:
+    """Mean length of the config's char_joints chains over its bvh_joints chains (AnimatedDrawings'
+    char_bvh_root_offset), or None when the config has none or names a joint this rig or BVH lacks."""
+    import numpy as np
+
+    if not offset or not offset.get("bvh_joints") or not offset.get("char_joints"):
+        return None
+
+    def length(points: list) -> float:
+        return float(sum(np.linalg.norm(b - a) for a, b in zip(points, points[1:])))
+
+    src, tgt = [], []
+    for chain in offset["bvh_joints"]:
+        idx = [resolve(str(n)) for n in chain]
+        if any(i is None for i in idx):
+            return None
+        src.append(length([ref[i] for i in idx]))
+    for chain in offset["char_joints"]:
+        if any(str(n) not in bones for n in chain):  # a joint is the tail of the bone named after it
+            return None
+        tgt.append(length([t0[bones.index(str(n))] for n in chain]))
+    s, t = float(np.mean(src)), float(np.mean(tgt))
+    return t / s if s > 0 and t > 0 else None
+
+
 def retarget_tree(motion: Mapping, rig: Mapping, config: "RetargetConfig | None" = None, fps: float = 30.0,
                   start_s: float = 0.0, end_s: float | None = None, facing: str = "first_frame") -> Retargeted:
     """Retarget motion.npz arrays onto a tree rig.json dict; config: an AnimatedDrawings retarget config.
@@ -284,8 +310,9 @@ def retarget_tree(motion: Mapping, rig: Mapping, config: "RetargetConfig | None"
         mapped[b] = True
     D = continuous(D)
 
-    # root travel and ground: scaled by the root's height over the lowest point (target) / the hips'
-    # height over the lowest foot point (source), in the reference frame
+    # root travel and ground: scaled as AnimatedDrawings' char_bvh_root_offset says (the character's
+    # leg chains over the BVH's) when the config has one, else by the root's height over the lowest
+    # point (target) / the hips' height over the lowest foot point (source), in the reference frame
     feet = [p for j in ("LeftFoot", "RightFoot", "LeftToeBase", "RightToeBase", "LeftLeg", "RightLeg") if j in ix
             for p in [ix[j]]]
     kids = {int(p) for p in np.asarray(motion["parents"])}
@@ -296,6 +323,9 @@ def retarget_tree(motion: Mapping, rig: Mapping, config: "RetargetConfig | None"
     if src_h <= 0 or tgt_h <= 0:
         raise InputError("retarget: cannot measure the root's height over the feet; cannot scale the root motion")
     scale = tgt_h / src_h
+    legs = None if config is None else _leg_ratio(config.root_offset, bones, t0,
+                                                  lambda n: _resolve(n, names, end_names, smap.joints), ref_pts[0])
+    scale = legs if legs is not None else scale
     hips = h0[root] + scale * (pts[:, ix["Hips"]] - pts[:1, ix["Hips"]]) * [1.0, 0.0, 1.0]
     heads, tails = pose_target(rig, D, hips)
     src_ground = float(ref_pts[0, feet, 1].min())

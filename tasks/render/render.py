@@ -42,6 +42,14 @@ class RenderParams(EdgeParams):
     max_frames: int | None = Field(None, ge=1, description="render at most this many frames of the clip, frames")
     margin: float = Field(1.25, ge=1, le=3, description="canvas side over the drawing's side at the same pixel scale, "
                           "ratio (room for raised arms and jumps)")
+    framing: str = Field("fit", pattern="^(fit|fixed)$",
+                         description="fit: where the clip leaves the margin's canvas, grow it (same pixel scale) and "
+                         "re-centre the camera, or follow the character past max_margin (tasks.render.framing); "
+                         "fixed: always the drawing's centre and the margin's canvas")
+    max_margin: float = Field(2.0, ge=1, le=8, description="largest canvas side the fit may grow to, ratio of the "
+                              "drawing's side; a wider clip is followed instead")
+    fit_pad: float = Field(0.03, ge=0, le=0.5, description="room kept around the character by the fit, fraction of "
+                           "the drawing's side")
     preview_size: int = Field(256, ge=32, le=1024, description="side of the preview GIF, pixels")
 
 
@@ -123,6 +131,25 @@ def depth_scale(side: int) -> float:
     return 65535.0 / (3.0 * side)
 
 
+def clip_framing(scene: Any, params: RenderParams, azimuths: np.ndarray, side: int, fps: float) -> Any:
+    """Frame the clip (tasks.render.framing): one pass over its frames reading the deformed mesh."""
+    import numpy as np
+
+    from tasks.blender import bpy_render
+    from tasks.render.framing import Framing, extents, fit_framing, view_axes
+
+    size0 = canvas_side(side, params.margin)
+    if params.framing == "fixed":
+        return Framing(size0, np.tile([side / 2, side / 2, 0.0], (len(azimuths), 1)), "fixed", 0)
+    ob = scene.objects["character"]
+    axes = np.stack([view_axes(float(a), params.elevation) for a in azimuths])
+    ext = []
+    for i, ax in enumerate(axes):
+        scene.frame_set(scene.frame_start + i)
+        ext.append(extents(bpy_render.evaluated_vertices(ob), ax))
+    return fit_framing(np.stack(ext), axes, side, size0, params.max_margin, params.fit_pad * side, max(1, round(fps)))
+
+
 @task(params=RenderParams, inputs=("mesh", "rig", "animation"), outputs=("frames.json", "preview.gif"),
       libraries=("numpy", "opencv-contrib-python-headless", "bpy", "openexr", "pillow"))
 def render(ctx: TaskContext, params: RenderParams, mesh: Path, rig: Path, animation: Path) -> None:
@@ -133,19 +160,26 @@ def render(ctx: TaskContext, params: RenderParams, mesh: Path, rig: Path, animat
     from tasks.common.frames import on_white, write_frame, write_gif, write_index
 
     scene, _, cam, doc = build_scene(rig, mesh, animation, params.margin)
-    side, size = doc["side"], canvas_side(doc["side"], params.margin)
+    side = doc["side"]
     fps = float(np.load(Path(animation) / "animation.npz")["fps"])
     count = scene.frame_end - scene.frame_start + 1
     if params.max_frames:
         count = min(count, params.max_frames)
+    azimuths = np.array([params.azimuth + (360.0 * i / count if params.orbit else 0.0) for i in range(count)])
+    fr = clip_framing(scene, params, azimuths, side, fps)
+    if fr.cut:
+        ctx.warn(f"render: {fr.cut} frame(s) still reach the canvas border at max_margin {params.max_margin}")
+    bpy_render.resize(scene, fr.size)
     previews = []
     for i in ctx.progress(range(count), label="frames"):
         scene.frame_set(scene.frame_start + i)
-        az = params.azimuth + (360.0 * i / count if params.orbit else 0.0)
-        dist = bpy_render.place_camera(cam, size, az, params.elevation, (side / 2, side / 2, 0.0))
+        dist = bpy_render.place_camera(cam, fr.size, azimuths[i], params.elevation, tuple(fr.centres[i]))
         frame = to_frame(bpy_render.render(scene), params, dist, side)
         write_frame(ctx.out, i, frame, depth_scale(side))
         previews.append(on_white(frame))
-    write_index(ctx.out, count, size, fps, depth_scale=depth_scale(side), edges=params.edges, drawing_side=side,
-                camera={"azimuth": params.azimuth, "elevation": params.elevation, "orbit": params.orbit})
+    camera = {"azimuth": params.azimuth, "elevation": params.elevation, "orbit": params.orbit, "framing": fr.mode}
+    if fr.mode != "fixed":
+        camera["centres"] = np.round(fr.centres, 3).tolist()
+    write_index(ctx.out, count, fr.size, fps, depth_scale=depth_scale(side), edges=params.edges, drawing_side=side,
+                camera=camera)
     write_gif(ctx.out / "preview.gif", previews, fps, params.preview_size)

@@ -117,6 +117,27 @@ def test_quadruped_default_mapping_trots_front_legs_from_the_opposite_leg():
     assert not {"tail", "left_ear", "torso", "neck"} & set(m)  # they follow the spine
 
 
+def test_root_travel_follows_the_configs_leg_chains():
+    import dataclasses
+
+    from tasks.motion.kinematics import rest_pose
+
+    mo, rig = motion("zombie"), flat_rig("pig")
+    cfg = read_retarget_config(CHARS / "pig" / "four_legs.yaml")
+    r = retarget_tree(mo, rig, cfg, fps=30)
+    tail = {b["name"]: np.array(b["tail"]) for b in rig["bones"]}
+    char = np.mean([sum(np.linalg.norm(tail[c[k + 1]] - tail[c[k]]) for k in range(2))
+                    for c in cfg.root_offset["char_joints"]])
+    names = [str(n) for n in mo["names"]]
+    pts = rest_pose(mo["parents"], mo["offsets"])[0]  # bone lengths: the same in every pose
+    bvh = np.mean([sum(np.linalg.norm(pts[names.index(c[k + 1])] - pts[names.index(c[k])]) for k in range(2))
+                   for c in cfg.root_offset["bvh_joints"]])
+    assert r.scale == pytest.approx(char / bvh, rel=1e-6)
+    # without the offset table the root height ratio is used, as before
+    plain = retarget_tree(mo, rig, dataclasses.replace(cfg, root_offset=None), fps=30)
+    assert plain.scale != pytest.approx(r.scale, rel=0.05)
+
+
 def reexpress(mo: dict, C: np.ndarray) -> dict:
     """The same motion with joint j's frame turned by C_j (J, 4): offsets rotated, channels compensated,
     so that every posed world position is unchanged (W'_j = W_j C_j)."""

@@ -1,0 +1,89 @@
+"""A clip that leaves the default canvas (a cartwheel) is framed so that no frame is cut (issue 17),
+through the engine on the tiny preset; `framing = "fixed"` keeps the old canvas, which cuts it."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import EXAMPLES, spinup
+
+JOB = ('preset = "tiny"\n[params.retarget]\nfps = 4.0\nend_s = 2.0\n[params.render]\nmax_frames = 9\n{extra}'
+       '[[characters]]\nname = "char1"\ndrawing = "char1/texture.png"\nmask = "char1/mask.png"\n'
+       'joints = "char1/char_cfg.yaml"\n[[motions]]\nname = "cw"\nbvh = "cw.bvh"\n'
+       '[[cameras]]\nname = "front"\n')
+
+
+def _border_frames(render: Path) -> tuple[int, int, int]:
+    """(frames whose character touches the canvas border, frames, canvas side) of a render output."""
+    import cv2
+
+    doc = json.loads((render / "frames.json").read_text())
+    touch = 0
+    for i in range(doc["count"]):
+        m = cv2.imread(str(render / f"{i:04d}_color.png"), cv2.IMREAD_UNCHANGED)[..., 3] > 0
+        touch += bool(m[0].any() or m[-1].any() or m[:, 0].any() or m[:, -1].any())
+    return touch, doc["count"], doc["size"]
+
+
+@pytest.fixture(scope="module")
+def renders(tmp_path_factory) -> dict[str, Path]:
+    root = tmp_path_factory.mktemp("framing")
+    shutil.copytree(EXAMPLES / "characters" / "char1", root / "char1")
+    shutil.copy(EXAMPLES / "motions" / "cartwheel.bvh", root / "cw.bvh")
+    out = {}
+    for framing in ("fixed", "fit"):
+        (root / f"{framing}.toml").write_text(JOB.format(extra=f'framing = "{framing}"\n'))
+        spinup("make", f"{framing}.toml", "--until", "render", "-j", "2", cwd=root)
+        spinup("export", f"{framing}.toml", framing, cwd=root, check=None)
+        out[framing] = root / framing / "char1" / "cw" / "front" / "render"
+    return out
+
+
+def test_the_fixed_canvas_cuts_the_cartwheel(renders):
+    touch, count, size = _border_frames(renders["fixed"])
+    assert count == 9 and touch >= 2 and size == 160
+
+
+def test_the_fitted_canvas_holds_every_frame_at_the_same_scale(renders):
+    touch, count, size = _border_frames(renders["fit"])
+    assert count == 9 and touch == 0 and 160 < size <= 3 * 128
+    cam = json.loads((renders["fit"] / "frames.json").read_text())["camera"]
+    assert cam["framing"] == "fit" and np.ptp(np.array(cam["centres"]), axis=0).max() == 0
+    # same pixel scale: the rest-pose x / R across the body spans as many pixels in both renders
+    import cv2
+
+    def width(render):
+        pos = cv2.imread(str(render / "0000_pos.png"), cv2.IMREAD_UNCHANGED)[..., ::-1]
+        m = pos[..., 2] > 0
+        return np.ptp(pos[..., 0][m].astype(float)) / 65535 * 128, m.sum()
+
+    (w0, a0), (w1, a1) = width(renders["fixed"]), width(renders["fit"])
+    assert abs(w0 - w1) < 1.0 and abs(a0 - a1) <= 0.02 * a0
+
+
+def test_framing_shift_says_where_the_fitted_camera_moved_the_character(renders):
+    import cv2
+
+    from tasks.common.frames import framing_shift, read_index
+
+    def centroid(render, i):
+        m = cv2.imread(str(render / f"{i:04d}_color.png"), cv2.IMREAD_UNCHANGED)[..., 3] > 0
+        ys, xs = np.nonzero(m)
+        return np.array([xs.mean(), ys.mean()]), m
+
+    fixed, fit = read_index(renders["fixed"]), read_index(renders["fit"])
+    assert np.abs(framing_shift(fixed, 128, fixed["size"])).max() == 0
+    shift = framing_shift(fit, 128, fixed["size"])
+    compared = 0
+    for i in range(fixed["count"]):
+        (a, ma), (b, mb) = centroid(renders["fixed"], i), centroid(renders["fit"], i)
+        cut = ma[0].any() or ma[-1].any() or ma[:, 0].any() or ma[:, -1].any()
+        if not cut:  # a cut frame's centroid is not the character's
+            np.testing.assert_allclose(b - a, shift[i], atol=0.6)
+            compared += 1
+    assert compared >= 3 and np.abs(shift).max() > 5
