@@ -194,8 +194,9 @@ def _limbs(cv2, np, img, limb, rng) -> None:
 
 
 def pen_lines(part: np.ndarray, names: dict[int, str], silhouette: np.ndarray, rng: np.random.Generator,
-              amount: float = 1.0) -> np.ndarray:
-    """(H, W) bool centre lines of interior pen linework on the visible parts; none with probability 1 - amount."""
+              amount: float = 1.0, face: bool = True) -> np.ndarray:
+    """(H, W) bool centre lines of interior pen linework on the visible parts; none with probability
+    1 - amount; no face lines without `face` (pen_fills drew a filled face there instead)."""
     import cv2
     import numpy as np
 
@@ -203,7 +204,7 @@ def pen_lines(part: np.ndarray, names: dict[int, str], silhouette: np.ndarray, r
     if rng.random() >= amount:
         return img > 0
     head = _region(np, part, names, lambda n: n == "head")
-    if head.sum() > 150 and rng.random() < 0.9:
+    if head.sum() > 150 and rng.random() < 0.9 and face:
         _face(cv2, np, img, head, rng)
     torso = _region(np, part, names, lambda n: n == "torso")
     if torso.sum() > 300:

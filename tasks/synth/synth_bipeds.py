@@ -15,7 +15,9 @@ contour centre lines are stroked on paper (tasks.synth.contour_strokes). Per see
   silhouette.png  0/255: the character alone;  edges.png  0/255: contour centre lines E (1 px)
   interior.png    0/255: interior texture lines (mouths, doodles): texture, never contour
   pen.png         0/255: centre lines of interior linework drawn with the contour's own pen (faces,
-                  seams, belts, buttons, hems: tasks.synth.pen_lines), stroked but never labelled;
+                  seams, belts, buttons, hems: tasks.synth.pen_lines; with `filled`, the outlines of
+                  filled mouths, eyes, pockets...: tasks.synth.pen_fills, whose colour is in
+                  albedo.png), stroked but never labelled;
                   pass it as draw_contour_strokes(..., pen=pen.png > 0) when re-stroking
   depth.npy       float32 (H, W): 1 - z in the front frame (image sides), +inf off the character
   normal.png      RGB (n + 1) / 2 · 255 in the front frame, black off;  parts.png  part ids, 0 = none
@@ -65,6 +67,9 @@ class SynthBipedsParams(Params):
                            "times with a thin, straying line (0 = as before), fraction")
     spill: float = Field(0.0, ge=0.0, le=1.0, description="chance that a character's colouring runs 2-10 px out "
                          "past its outline, so the outline lies inside the mask (0 = as before), fraction")
+    filled: float = Field(0.0, ge=0.0, le=1.0, description="chance that a character gets filled closed shapes "
+                          "drawn with the outline's pen round crayon colour (open mouths, coloured eyes, cheeks, "
+                          "pockets, patches, shirt symbols, buttons; labelled not contour; 0 = as before), fraction")
 
 
 def _rng(seed: int, *key: int) -> np.random.Generator:
@@ -86,9 +91,12 @@ def _r(x: Any, nd: int = 6) -> Any:
 
 
 def draw_view(spec: dict, pose: str, azimuth: float, resolution: int, margin: float, style, rng,
-              pen_rng=None, pen: float = 0.0):
+              pen_rng=None, pen: float = 0.0, fill_rng=None, filled: float = 0.0):
     """Render one view and stroke it (with interior pen linework drawn from `pen_rng` with chance
-    `pen`); returns (View, (H, W) edges, Sheet, (H, W) pen centre lines)."""
+    `pen`, filled outlined shapes from `fill_rng` with chance `filled`); returns (View with the
+    fills in its albedo, (H, W) edges, Sheet, (H, W) pen centre lines)."""
+    import dataclasses
+
     import numpy as np
 
     from tasks.synth.biped_model import primitives
@@ -100,8 +108,17 @@ def draw_view(spec: dict, pose: str, azimuth: float, resolution: int, margin: fl
     view = render(prims, resolution, margin)
     edges = contour_lines(view.depth, view.normal, view.part, view.silhouette)
     lines = np.zeros_like(edges)
+    names = {int(q.part): q.name for q in prims}
+    face = False
+    if filled > 0 and fill_rng is not None:
+        from tasks.synth.pen_fills import pen_fills
+
+        # Into the albedo, before the strokes: albedo.png then carries the fills into every re-stroking.
+        fills, albedo, face = pen_fills(view.part, names, view.silhouette, view.albedo, fill_rng, filled)
+        view = dataclasses.replace(view, albedo=albedo)
+        lines = fills & ~edges
     if pen > 0 and pen_rng is not None:
-        lines = pen_lines(view.part, {int(q.part): q.name for q in prims}, view.silhouette, pen_rng, pen) & ~edges
+        lines |= pen_lines(view.part, names, view.silhouette, pen_rng, pen, face=not face) & ~edges
     return view, edges, stroke_sheet(view.albedo, view.silhouette, edges, rng, style, pen=lines), lines
 
 
@@ -134,8 +151,9 @@ def synth_one(out: Path, seed: int, p: SynthBipedsParams) -> None:
     if p.occlude > 0:
         spec = sample_occlusion(spec, _rng(seed, 5), p.occlude)
     style = sample_style(_rng(seed, 1), R, p.sketchy, p.spill)
-    view, edges, sheet, pen = draw_view(spec, "front", 0.0, R, p.margin, style, _rng(seed, 2), _rng(seed, 4), p.pen)
-    if p.pen > 0:
+    view, edges, sheet, pen = draw_view(spec, "front", 0.0, R, p.margin, style, _rng(seed, 2), _rng(seed, 4), p.pen,
+                                        _rng(seed, 6), p.filled)
+    if p.pen > 0 or p.filled > 0:
         write_png(out / "pen.png", pen)
     for name, img in (("drawing", sheet.drawing), ("mask", sheet.mask), ("contour", sheet.contour),
                       ("clean", sheet.clean), ("albedo", view.albedo), ("silhouette", view.silhouette),
@@ -153,7 +171,7 @@ def synth_one(out: Path, seed: int, p: SynthBipedsParams) -> None:
         "frame": "x right, y up, z towards the camera; origin image centre; unit = image side (resolution px); "
                  "pixel col = (x + 0.5) * R - 0.5, row = (0.5 - y) * R - 0.5; depth.npy = 1 - z",
         "restroke": "contour_strokes.draw_contour_strokes(albedo.png, silhouette.png > 0, edges.png > 0, rng"
-                    + (", pen=pen.png > 0)" if p.pen > 0 else ")"),
+                    + (", pen=pen.png > 0)" if p.pen > 0 or p.filled > 0 else ")"),
         "contour_fraction_of_mask": round(float(sheet.contour.sum() / max(sheet.mask.sum(), 1)), 6),
     }
     if p.views:
