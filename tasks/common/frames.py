@@ -46,18 +46,6 @@ def canvas_side(side: int, margin: float) -> int:
     return 2 * round(side * margin / 2)
 
 
-def framing_shift(index: dict, side: int, size0: int) -> np.ndarray:
-    """Return the (F, 2) pixel (column, row) shift of each frame of a front-view render (frames.json
-    `index`) from the fixed framing: the drawing's centre, a canvas of side `size0`, pixels."""
-    import numpy as np
-
-    n, size = int(index["count"]), int(index["size"])
-    cam = index.get("camera") or {}
-    c = np.asarray(cam["centres"], np.float64)[:, :2] if "centres" in cam else np.full((n, 2), side / 2)
-    grow = (size - size0) / 2
-    return np.stack([side / 2 - c[:, 0] + grow, c[:, 1] - side / 2 + grow], axis=1)
-
-
 def rest_points(frame: Frame) -> np.ndarray:
     """Return the (R, R, 3) float64 rest-pose position of each pixel's surface point, units of R
     (z is 0 for frames rendered without it, so front and back then coincide)."""

@@ -57,11 +57,12 @@ def fig_user_study(ctx: TaskContext, params: UserStudyParams, prepared: Path, ke
     """Write user_study.json and a table PNG: per character, style and motion measures of the three methods."""
     import numpy as np
 
-    from tasks.common.frames import framing_shift, read_color, read_index
+    from tasks.common.frames import read_color, read_index
     from tasks.common.raster import read_prepared
     from tasks.common.shipped import shipped
     from tasks.evaluation.joint_scores import character_height
     from tasks.figures.study_measures import ink_level, ink_share, rest_scores
+    from tasks.render.framing import framing_shift
 
     weights = shipped("keypoints.pt")
     preps, keys, rests = members(prepared), members(keyframe), members(rest)

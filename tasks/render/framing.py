@@ -114,3 +114,15 @@ def fit_framing(ext: np.ndarray, axes: np.ndarray, side: int, size0: int, max_ma
     half = half_extents(ext, axes, follow)
     size = min(cap, max(size0, _even16(2 * (half.max() + pad + BORDER_PX))))
     return Framing(size, follow, "follow", int((half > size / 2 - BORDER_PX).sum()))
+
+
+def framing_shift(index: dict, side: int, size0: int) -> np.ndarray:
+    """Return the (F, 2) pixel (column, row) shift of each frame of a front-view render (frames.json
+    `index`) from the fixed framing: the drawing's centre, a canvas of side `size0`, pixels."""
+    import numpy as np
+
+    n, size = int(index["count"]), int(index["size"])
+    cam = index.get("camera") or {}
+    c = np.asarray(cam["centres"], np.float64)[:, :2] if "centres" in cam else np.full((n, 2), side / 2)
+    grow = (size - size0) / 2
+    return np.stack([side / 2 - c[:, 0] + grow, c[:, 1] - side / 2 + grow], axis=1)

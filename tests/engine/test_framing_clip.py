@@ -69,7 +69,8 @@ def test_the_fitted_canvas_holds_every_frame_at_the_same_scale(renders):
 def test_framing_shift_says_where_the_fitted_camera_moved_the_character(renders):
     import cv2
 
-    from tasks.common.frames import framing_shift, read_index
+    from tasks.common.frames import read_index
+    from tasks.render.framing import framing_shift
 
     def centroid(render, i):
         m = cv2.imread(str(render / f"{i:04d}_color.png"), cv2.IMREAD_UNCHANGED)[..., 3] > 0

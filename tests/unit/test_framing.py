@@ -109,7 +109,7 @@ def test_follow_reports_frames_a_capped_canvas_still_cuts():
 
 
 def test_framing_shift_is_zero_for_the_fixed_framing_and_follows_the_look_at_point():
-    from tasks.common.frames import framing_shift
+    from tasks.render.framing import framing_shift
 
     fixed = {"count": 3, "size": 250, "camera": {"framing": "fixed"}}
     assert np.abs(framing_shift(fixed, SIDE, 250)).max() == 0
