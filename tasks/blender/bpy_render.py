@@ -12,7 +12,7 @@ import math
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Iterator
 
 if TYPE_CHECKING:
     import numpy as np
@@ -128,6 +128,37 @@ def render(scene: Any) -> RawFrame:
         with quiet():
             bpy.ops.render.render(write_still=True)
         return read_exr(path)
+
+
+def render_frames(scene: Any, cam_ob: Any, frames: list[int], views: list[tuple[float, float, tuple]], size: int,
+                  chunk: int = 16) -> Iterator[tuple[RawFrame, float]]:
+    """Render consecutive scene `frames` with the camera at views[i] = (azimuth, elevation, centre),
+    framing `size` pixels; yield (frame, camera distance) in order.
+
+    One animation render per `chunk` frames with the camera keyframed: Blender's fixed cost per
+    render call is paid once per chunk instead of once per frame (docs/speed.md)."""
+    import bpy
+
+    from tasks.blender.bpy_scene import quiet
+
+    dist = 0.0
+    for f, view in zip(frames, views):
+        dist = place_camera(cam_ob, size, *view)
+        cam_ob.keyframe_insert("location", frame=f)
+        cam_ob.keyframe_insert("rotation_quaternion", frame=f)
+    span = scene.frame_start, scene.frame_end
+    try:
+        for k in range(0, len(frames), chunk):
+            part = frames[k:k + chunk]
+            with tempfile.TemporaryDirectory(prefix="spinup-render-") as tmp:
+                scene.render.filepath = str(Path(tmp) / "f_####")
+                scene.frame_start, scene.frame_end = part[0], part[-1]
+                with quiet():
+                    bpy.ops.render.render(animation=True)
+                for f in part:
+                    yield read_exr(Path(tmp) / f"f_{f:04d}.exr"), dist
+    finally:
+        scene.frame_start, scene.frame_end = span
 
 
 def read_exr(path: Path) -> RawFrame:

@@ -171,10 +171,10 @@ def render(ctx: TaskContext, params: RenderParams, mesh: Path, rig: Path, animat
         ctx.warn(f"render: {fr.cut} frame(s) still reach the canvas border at max_margin {params.max_margin}")
     bpy_render.resize(scene, fr.size)
     previews = []
-    for i in ctx.progress(range(count), label="frames"):
-        scene.frame_set(scene.frame_start + i)
-        dist = bpy_render.place_camera(cam, fr.size, azimuths[i], params.elevation, tuple(fr.centres[i]))
-        frame = to_frame(bpy_render.render(scene), params, dist, side)
+    views = [(float(azimuths[i]), params.elevation, tuple(fr.centres[i])) for i in range(count)]
+    raws = bpy_render.render_frames(scene, cam, [scene.frame_start + i for i in range(count)], views, fr.size)
+    for i, (raw, dist) in enumerate(ctx.progress(raws, total=count, label="frames")):
+        frame = to_frame(raw, params, dist, side)
         write_frame(ctx.out, i, frame, depth_scale(side))
         previews.append(on_white(frame))
     camera = {"azimuth": params.azimuth, "elevation": params.elevation, "orbit": params.orbit, "framing": fr.mode}

@@ -88,3 +88,39 @@ def test_framing_shift_says_where_the_fitted_camera_moved_the_character(renders)
             np.testing.assert_allclose(b - a, shift[i], atol=0.6)
             compared += 1
     assert compared >= 3 and np.abs(shift).max() > 5
+
+
+def test_rendering_a_clip_in_chunks_gives_the_per_frame_renders(renders):
+    """bpy_render.render_frames (one animation render per chunk) matches render() frame by frame."""
+    import json
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+
+    char = renders["fit"].parents[2]
+    code = f"""
+import json, numpy as np
+from pathlib import Path
+from tasks.render.render import build_scene
+from tasks.blender import bpy_render
+d = Path({str(char)!r})
+scene, _, cam, doc = build_scene(d / "rig", d / "colorize", d / "cw" / "retarget", 1.25)
+side = doc["side"]; size = 2 * round(side * 0.625)
+bpy_render.resize(scene, size)
+views = [(40.0 * i, 10.0, (side / 2 + 3 * i, side / 2, 0.0)) for i in range(5)]
+old = []
+for i, v in enumerate(views):
+    scene.frame_set(i)
+    dist = bpy_render.place_camera(cam, size, *v)
+    old.append((bpy_render.render(scene), dist))
+new = list(bpy_render.render_frames(scene, cam, list(range(5)), views, size, chunk=2))
+same = [bool(np.array_equal(getattr(a, f), getattr(b, f))) and da == db
+        for (a, da), (b, db) in zip(old, new) for f in ("color", "mask", "pos", "distance", "rest_z")]
+print(json.dumps({{"same": same, "n": len(new), "span": [scene.frame_start, scene.frame_end]}}))
+"""
+    p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+    got = json.loads(p.stdout.strip().splitlines()[-1])
+    assert got["n"] == 5 and all(got["same"]) and len(got["same"]) == 25
+    assert got["span"][0] == 0  # the scene's frame range is restored afterwards
