@@ -42,8 +42,16 @@ class Framing:
     cut: int
 
 
+def fixed_framing(count: int, side: int, size0: int) -> Framing:
+    """The old framing of `count` frames: the drawing's centre, a canvas of side `size0` (pixels)."""
+    import numpy as np
+
+    return Framing(size0, np.tile([side / 2, side / 2, 0.0], (count, 1)), "fixed", 0)
+
+
 def view_axes(azimuth: float, elevation: float) -> np.ndarray:
-    """Return the (3, 3) rows right, up, direction (towards the camera) of a view; degrees."""
+    """Return the (3, 3) rows right, up, direction (towards the camera) of a view; degrees (the
+    camera tasks.blender.bpy_render.place_camera sets up; a test holds the two together)."""
     import numpy as np
 
     a, e = math.radians(azimuth), math.radians(elevation)
@@ -97,9 +105,10 @@ def fit_framing(ext: np.ndarray, axes: np.ndarray, side: int, size0: int, max_ma
     import numpy as np
 
     n = len(ext)
-    home = np.tile([side / 2, side / 2, 0.0], (n, 1))
+    fixed = fixed_framing(n, side, size0)
+    home = fixed.centres
     if (half_extents(ext, axes, home) <= size0 / 2 - BORDER_PX).all():
-        return Framing(size0, home, "fixed", 0)
+        return fixed
     box_lo, box_hi = ext[:, 0, 2:], ext[:, 1, 2:]
     cap = max(size0, _even16(max_margin * side))
     centres = home.copy()

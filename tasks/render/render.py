@@ -136,11 +136,11 @@ def clip_framing(scene: Any, params: RenderParams, azimuths: np.ndarray, side: i
     import numpy as np
 
     from tasks.blender import bpy_render
-    from tasks.render.framing import Framing, extents, fit_framing, view_axes
+    from tasks.render.framing import extents, fit_framing, fixed_framing, view_axes
 
     size0 = canvas_side(side, params.margin)
     if params.framing == "fixed":
-        return Framing(size0, np.tile([side / 2, side / 2, 0.0], (len(azimuths), 1)), "fixed", 0)
+        return fixed_framing(len(azimuths), side, size0)
     ob = scene.objects["character"]
     axes = np.stack([view_axes(float(a), params.elevation) for a in azimuths])
     ext = []

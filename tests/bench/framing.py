@@ -52,15 +52,18 @@ def job_text(framing: str) -> str:
     return "\n".join(out) + "\n"
 
 
+def touches_border(mask) -> bool:
+    """Whether an (S, S) bool character mask reaches the canvas border (the character is cut)."""
+    return bool(mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any())
+
+
 def border_counts(render: Path) -> tuple[int, int, int, str]:
     """(frames touching the border, frames, canvas side, framing) of one render output."""
     import cv2
 
     doc = json.loads((render / "frames.json").read_text())
-    touch = 0
-    for i in range(doc["count"]):
-        m = cv2.imread(str(render / f"{i:04d}_color.png"), cv2.IMREAD_UNCHANGED)[..., 3] > 0
-        touch += bool(m[0].any() or m[-1].any() or m[:, 0].any() or m[:, -1].any())
+    touch = sum(touches_border(cv2.imread(str(render / f"{i:04d}_color.png"), cv2.IMREAD_UNCHANGED)[..., 3] > 0)
+                for i in range(doc["count"]))
     return touch, doc["count"], doc["size"], doc["camera"].get("framing", "fixed")
 
 

@@ -11,23 +11,12 @@ import numpy as np
 import pytest
 
 from conftest import EXAMPLES, spinup
+from tests.bench.framing import border_counts, touches_border
 
 JOB = ('preset = "tiny"\n[params.retarget]\nfps = 4.0\nend_s = 2.0\n[params.render]\nmax_frames = 9\n{extra}'
        '[[characters]]\nname = "char1"\ndrawing = "char1/texture.png"\nmask = "char1/mask.png"\n'
        'joints = "char1/char_cfg.yaml"\n[[motions]]\nname = "cw"\nbvh = "cw.bvh"\n'
        '[[cameras]]\nname = "front"\n')
-
-
-def _border_frames(render: Path) -> tuple[int, int, int]:
-    """(frames whose character touches the canvas border, frames, canvas side) of a render output."""
-    import cv2
-
-    doc = json.loads((render / "frames.json").read_text())
-    touch = 0
-    for i in range(doc["count"]):
-        m = cv2.imread(str(render / f"{i:04d}_color.png"), cv2.IMREAD_UNCHANGED)[..., 3] > 0
-        touch += bool(m[0].any() or m[-1].any() or m[:, 0].any() or m[:, -1].any())
-    return touch, doc["count"], doc["size"]
 
 
 @pytest.fixture(scope="module")
@@ -45,12 +34,12 @@ def renders(tmp_path_factory) -> dict[str, Path]:
 
 
 def test_the_fixed_canvas_cuts_the_cartwheel(renders):
-    touch, count, size = _border_frames(renders["fixed"])
+    touch, count, size, _ = border_counts(renders["fixed"])
     assert count == 9 and touch >= 2 and size == 160
 
 
 def test_the_fitted_canvas_holds_every_frame_at_the_same_scale(renders):
-    touch, count, size = _border_frames(renders["fit"])
+    touch, count, size, _ = border_counts(renders["fit"])
     assert count == 9 and touch == 0 and 160 < size <= 3 * 128
     cam = json.loads((renders["fit"] / "frames.json").read_text())["camera"]
     assert cam["framing"] == "fit" and np.ptp(np.array(cam["centres"]), axis=0).max() == 0
@@ -82,9 +71,8 @@ def test_framing_shift_says_where_the_fitted_camera_moved_the_character(renders)
     shift = framing_shift(fit, 128, fixed["size"])
     compared = 0
     for i in range(fixed["count"]):
-        (a, ma), (b, mb) = centroid(renders["fixed"], i), centroid(renders["fit"], i)
-        cut = ma[0].any() or ma[-1].any() or ma[:, 0].any() or ma[:, -1].any()
-        if not cut:  # a cut frame's centroid is not the character's
+        (a, ma), (b, _) = centroid(renders["fixed"], i), centroid(renders["fit"], i)
+        if not touches_border(ma):  # a cut frame's centroid is not the character's
             np.testing.assert_allclose(b - a, shift[i], atol=0.6)
             compared += 1
     assert compared >= 3 and np.abs(shift).max() > 5
@@ -92,14 +80,8 @@ def test_framing_shift_says_where_the_fitted_camera_moved_the_character(renders)
 
 def test_rendering_a_clip_in_chunks_gives_the_per_frame_renders(renders):
     """bpy_render.render_frames (one animation render per chunk) matches render() frame by frame."""
-    import json
-    import subprocess
-    import sys
-
-    from conftest import ROOT
-
     char = renders["fit"].parents[2]
-    code = f"""
+    got = _blender(f"""
 import json, numpy as np
 from pathlib import Path
 from tasks.render.render import build_scene
@@ -118,9 +100,39 @@ new = list(bpy_render.render_frames(scene, cam, list(range(5)), views, size, chu
 same = [bool(np.array_equal(getattr(a, f), getattr(b, f))) and da == db
         for (a, da), (b, db) in zip(old, new) for f in ("color", "mask", "pos", "distance", "rest_z")]
 print(json.dumps({{"same": same, "n": len(new), "span": [scene.frame_start, scene.frame_end]}}))
-"""
-    p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
-    assert p.returncode == 0, p.stderr[-2000:]
-    got = json.loads(p.stdout.strip().splitlines()[-1])
+""")
     assert got["n"] == 5 and all(got["same"]) and len(got["same"]) == 25
     assert got["span"][0] == 0  # the scene's frame range is restored afterwards
+
+
+def _blender(code: str) -> dict:
+    """Run `code` (which prints one JSON line last) in a fresh interpreter: one Blender session."""
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+
+    p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def test_the_framings_view_axes_are_the_cameras():
+    """tasks.render.framing.view_axes describes the camera bpy_render.place_camera sets up."""
+    got = _blender("""
+import json, bpy
+from tasks.blender import bpy_render
+cam = bpy.data.objects.new("c", bpy.data.cameras.new("c"))
+out = []
+for az, el in ((0, 0), (37, 0), (90, 20), (200, -30), (-135, 45)):
+    bpy_render.place_camera(cam, 300.0, az, el, (10.0, 20.0, 30.0))
+    m = cam.matrix_basis
+    out.append([az, el, [list(m.col[k][:3]) for k in range(3)], list(m.col[3][:3])])
+print(json.dumps(out))
+""")
+    from tasks.render.framing import view_axes
+
+    for az, el, cols, loc in got:
+        ax = view_axes(az, el)
+        np.testing.assert_allclose(np.array(cols), ax, atol=1e-5)  # camera x, y, z = right, up, direction
+        np.testing.assert_allclose(np.array(loc), np.array([10.0, 20.0, 30.0]) + 600.0 * ax[2], atol=1e-3)

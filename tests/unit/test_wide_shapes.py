@@ -45,16 +45,13 @@ def test_thin_legs_of_a_wide_body_are_round_tubes(pig):
 
 
 def test_thinning_handles_of_a_wide_body_are_the_tall_bodys_turned(pig):
+    from scipy import ndimage as ndi
+
     a = handle_maps(pig, 20.0, 14.0, 8.0, 2.0)
     b = handle_maps(np.rot90(pig), 20.0, 14.0, 8.0, 2.0)
     np.testing.assert_allclose(np.rot90(a.dist), b.dist, atol=1e-9)
     np.testing.assert_array_equal(np.rot90(a.fix), b.fix)
     # Lee's skeleton is not exactly rotation-equivariant on a pixel grid: compare within one pixel
-    near = ndi_dilate(np.rot90(a.mov_raw))
+    near = ndi.binary_dilation(np.rot90(a.mov_raw), np.ones((3, 3), bool))
     assert (b.mov_raw & ~near).sum() <= 0.05 * max(b.mov_raw.sum(), 1)
 
-
-def ndi_dilate(m: np.ndarray) -> np.ndarray:
-    from scipy import ndimage as ndi
-
-    return ndi.binary_dilation(m, np.ones((3, 3), bool))
