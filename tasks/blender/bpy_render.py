@@ -10,25 +10,13 @@ from __future__ import annotations
 
 import math
 import tempfile
-from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Iterator
 
 if TYPE_CHECKING:
     import numpy as np
 
-
-@dataclass(frozen=True)
-class RawFrame:
-    """One render: (S, S, 3) float32 colour in [0, 1], (S, S) bool mask, (S, S, 2) float32 pos,
-    (S, S) float32 distance from the camera plane (inf on the background), (S, S) float32 rest-pose
-    z of the surface point (the pos twin's third channel; 0 on the background)."""
-
-    color: np.ndarray
-    mask: np.ndarray
-    pos: np.ndarray
-    distance: np.ndarray
-    rest_z: np.ndarray
+    from tasks.common.zbuffer import RawFrame
 
 
 def setup(scene: Any, colour_ob: Any, pos_attribute: np.ndarray, size: int) -> Any:
@@ -165,6 +153,8 @@ def read_exr(path: Path) -> RawFrame:
     """Read the F/P multilayer EXR a render wrote (rows top to bottom)."""
     import numpy as np
     import OpenEXR
+
+    from tasks.common.zbuffer import RawFrame
 
     with OpenEXR.File(str(path), separate_channels=True) as fh:
         ch = {k: v.pixels for part in fh.parts for k, v in part.channels.items()}

@@ -1,7 +1,10 @@
 """render: Workbench frames of the rigged character playing a retargeted motion (paper §3.4, §4.1).
 
 Per frame (layout of tasks.common.frames): colour F, mask G_mask, positional hint G_pos, depth and the
-edge map G_edge. Edges are either Canny on the 8-bit depth (the paper; the authors' thresholds
+edge map G_edge. Two renderers give the same images (a test holds them together): `engine = "raster"`
+poses the mesh by linear blend skinning (tasks.motion.skinning) and z-buffers it on the CPU
+(tasks.common.zbuffer), with no Blender in the loop; `"blender"` plays the action in Blender and
+renders Workbench passes (tasks.blender.bpy_render), ~10x slower per frame (docs/speed.md). Edges are either Canny on the 8-bit depth (the paper; the authors' thresholds
 50/150) or a thresholded Sobel gradient of the position map (what the authors switched to later):
 `edges` selects. The camera is the front one, any fixed azimuth/elevation, or an orbit over the
 clip; tasks.render.keyframe renders the rest pose with the same code.
@@ -10,7 +13,7 @@ clip; tasks.render.keyframe renders the rest pose with the same code.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Callable, Iterator
 
 from spinup.errors import InputError
 from spinup.task import Field, Params, TaskContext, task
@@ -22,9 +25,12 @@ if TYPE_CHECKING:
 EDGE_METHODS = ("depth_canny", "pos_sobel")
 
 
-class EdgeParams(Params):
-    """How G_edge is drawn."""
+class ImageParams(Params):
+    """How a frame's images are made: the renderer and G_edge."""
 
+    engine: str = Field("raster", pattern="^(raster|blender)$",
+                        description="renderer: CPU skinning and z-buffer, or Blender's armature and Workbench "
+                        "(the reference; same images to half-float precision)")
     edges: str = Field("pos_sobel", pattern="^(depth_canny|pos_sobel)$",
                        description="edge map: Canny on depth (paper) or Sobel on the position map")
     canny_low: float = Field(50.0, ge=0, le=255, description="Canny lower threshold, 8-bit depth levels")
@@ -33,7 +39,7 @@ class EdgeParams(Params):
                                    "fraction of the image side per pixel")
 
 
-class RenderParams(EdgeParams):
+class RenderParams(ImageParams):
     """Camera of a rendered clip."""
 
     azimuth: float = Field(0.0, ge=-360, le=360, description="camera rotation about the up axis from the front, degrees")
@@ -80,18 +86,15 @@ def pos_edges(pos: np.ndarray, mask: np.ndarray, threshold: float) -> np.ndarray
     return edge & cv2.dilate(mask.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
 
 
-def edge_map(raw: Any, params: EdgeParams, depth: np.ndarray) -> np.ndarray:
+def edge_map(raw: Any, params: ImageParams, depth: np.ndarray) -> np.ndarray:
     """G_edge of one render by the selected method; (S, S) bool."""
     if params.edges == "depth_canny":
         return depth_edges(depth, raw.mask, params.canny_low, params.canny_high)
     return pos_edges(raw.pos, raw.mask, params.sobel_threshold)
 
 
-def build_scene(rig: Path, mesh: Path, animation: Path | None, margin: float = 1.0) -> tuple[Any, Any, Any, dict]:
-    """Set up the rigged, coloured character (and its action); return scene, armature, camera, rig doc."""
-    import numpy as np
-
-    from tasks.blender import bpy_render, bpy_scene
+def load_character(rig: Path, mesh: Path) -> tuple[dict, np.ndarray, np.ndarray, np.ndarray, Any]:
+    """Read the rig and the coloured mesh: rig doc, (V, 3) verts, (M, 3) faces, (V, 3) uint8 colours, skin weights."""
     from tasks.common.mesh_io import read_ply
     from tasks.motion.rig_format import load_rig
 
@@ -100,6 +103,24 @@ def build_scene(rig: Path, mesh: Path, animation: Path | None, margin: float = 1
     if len(idx) != len(verts):
         raise InputError(f"render: the rig weights {len(idx)} vertices but the mesh has {len(verts)}; "
                          "expected the rig built from this mesh")
+    return doc, verts, faces, colors, (idx, wt)
+
+
+def rest_attribute(verts: np.ndarray, side: int) -> np.ndarray:
+    """The (V, 3) positional hint of each vertex: rest x / R, y / R, and z / R + 1/2 (so a surface point's front
+    and back can be told apart)."""
+    import numpy as np
+
+    return np.column_stack([verts[:, :2] / side, verts[:, 2] / side + 0.5])
+
+
+def build_scene(rig: Path, mesh: Path, animation: Path | None, margin: float = 1.0) -> tuple[Any, Any, Any, dict]:
+    """Set up the rigged, coloured character (and its action) in Blender; return scene, armature, camera, rig doc."""
+    import numpy as np
+
+    from tasks.blender import bpy_render, bpy_scene
+
+    doc, verts, faces, colors, (idx, wt) = load_character(rig, mesh)
     side = doc["side"]
     scene = bpy_scene.reset()
     ob = bpy_scene.add_mesh("character", verts, faces, {"color": colors / 255.0}, "color")
@@ -109,13 +130,11 @@ def build_scene(rig: Path, mesh: Path, animation: Path | None, margin: float = 1
     if animation is not None:
         z = np.load(Path(animation) / "animation.npz")
         bpy_scene.set_action(arm, names, z["basis"], z["root_location"], float(z["fps"]))
-    # rest z rides along (shifted into [0, 1]) so a surface point's front and back can be told apart
-    rest = np.column_stack([verts[:, :2] / side, verts[:, 2] / side + 0.5])
-    cam = bpy_render.setup(scene, ob, rest, canvas_side(side, margin))
+    cam = bpy_render.setup(scene, ob, rest_attribute(verts, side), canvas_side(side, margin))
     return scene, arm, cam, doc
 
 
-def to_frame(raw: Any, params: EdgeParams, cam_dist: float, side: int) -> Any:
+def to_frame(raw: Any, params: ImageParams, cam_dist: float, side: int) -> Any:
     """Turn a raw render into a tasks.common.frames.Frame (sRGB uint8 colour, depth larger = nearer)."""
     import numpy as np
 
@@ -131,48 +150,89 @@ def depth_scale(side: int) -> float:
     return 65535.0 / (3.0 * side)
 
 
-def clip_framing(scene: Any, params: RenderParams, azimuths: np.ndarray, side: int, fps: float) -> Any:
-    """Frame the clip (tasks.render.framing): one pass over its frames reading the deformed mesh."""
+def clip_framing(posed: Callable[[int], np.ndarray], params: RenderParams, azimuths: np.ndarray, side: int,
+                 fps: float) -> Any:
+    """Frame the clip (tasks.render.framing) from `posed(i)`, the (V, 3) deformed vertices of frame i."""
     import numpy as np
 
-    from tasks.blender import bpy_render
     from tasks.render.framing import extents, fit_framing, fixed_framing, view_axes
 
     size0 = canvas_side(side, params.margin)
     if params.framing == "fixed":
         return fixed_framing(len(azimuths), side, size0)
-    ob = scene.objects["character"]
     axes = np.stack([view_axes(float(a), params.elevation) for a in azimuths])
-    ext = []
-    for i, ax in enumerate(axes):
-        scene.frame_set(scene.frame_start + i)
-        ext.append(extents(bpy_render.evaluated_vertices(ob), ax))
-    return fit_framing(np.stack(ext), axes, side, size0, params.max_margin, params.fit_pad * side, max(1, round(fps)))
+    ext = np.stack([extents(posed(i), ax) for i, ax in enumerate(axes)])
+    return fit_framing(ext, axes, side, size0, params.max_margin, params.fit_pad * side, max(1, round(fps)))
+
+
+def raster_frames(posed: Callable[[int], np.ndarray], faces: np.ndarray, colors: np.ndarray, rest: np.ndarray,
+                  views: list[tuple[float, float, tuple]], size: int) -> Iterator[tuple[Any, float]]:
+    """Z-buffer frame i of `posed` (V, 3) with (V, 3) uint8 colours and (V, 3) rest attributes from
+    views[i] = (azimuth, elevation, centre), `size` pixels; yield (RawFrame, camera distance) in order."""
+    import numpy as np
+
+    from tasks.common.zbuffer import render_mesh
+    from tasks.render.framing import view_axes
+
+    rgb = np.asarray(colors, np.float64) / 255.0
+    for i, (azimuth, elevation, centre) in enumerate(views):
+        yield render_mesh(posed(i), faces, rgb, rest, view_axes(azimuth, elevation), np.asarray(centre), size)
+
+
+def _raster_clip(params: RenderParams, rig: Path, mesh: Path, z: Any, azimuths: np.ndarray) -> tuple:
+    """Frame and render the clip with CPU skinning and the z-buffer: (rig doc, framing, frames iterator)."""
+    from tasks.motion.skinning import Skin, bone_transforms
+
+    doc, verts, faces, colors, (idx, wt) = load_character(rig, mesh)
+    skin, bones, world, hips = Skin(verts, idx, wt), doc["bones"], z["world"], z["hips"]
+
+    def posed(i: int) -> np.ndarray:
+        return skin.pose(bone_transforms(bones, world[i], hips[i]))
+
+    side = doc["side"]
+    fr = clip_framing(posed, params, azimuths, side, float(z["fps"]))
+    views = [(float(azimuths[i]), params.elevation, tuple(fr.centres[i])) for i in range(len(azimuths))]
+    return doc, fr, raster_frames(posed, faces, colors, rest_attribute(verts, side), views, fr.size)
+
+
+def _blender_clip(params: RenderParams, rig: Path, mesh: Path, animation: Path, fps: float, azimuths: np.ndarray
+                  ) -> tuple:
+    """Frame and render the clip in Blender (armature, Workbench): (rig doc, framing, frames iterator)."""
+    from tasks.blender import bpy_render
+
+    scene, _, cam, doc = build_scene(rig, mesh, animation, params.margin)
+    ob, start = scene.objects["character"], scene.frame_start
+
+    def posed(i: int) -> np.ndarray:
+        scene.frame_set(start + i)
+        return bpy_render.evaluated_vertices(ob)
+
+    fr = clip_framing(posed, params, azimuths, doc["side"], fps)
+    bpy_render.resize(scene, fr.size)
+    views = [(float(azimuths[i]), params.elevation, tuple(fr.centres[i])) for i in range(len(azimuths))]
+    return doc, fr, bpy_render.render_frames(scene, cam, [start + i for i in range(len(azimuths))], views, fr.size)
 
 
 @task(params=RenderParams, inputs=("mesh", "rig", "animation"), outputs=("frames.json", "preview.gif"),
-      libraries=("numpy", "opencv-contrib-python-headless", "bpy", "openexr", "pillow"))
+      libraries=("numpy", "opencv-contrib-python-headless", "bpy", "openexr", "pillow", "numba"))
 def render(ctx: TaskContext, params: RenderParams, mesh: Path, rig: Path, animation: Path) -> None:
     """Render every frame of the retargeted clip through the camera; write frames and a preview GIF."""
     import numpy as np
 
-    from tasks.blender import bpy_render
     from tasks.common.frames import on_white, write_frame, write_gif, write_index
 
-    scene, _, cam, doc = build_scene(rig, mesh, animation, params.margin)
-    side = doc["side"]
-    fps = float(np.load(Path(animation) / "animation.npz")["fps"])
-    count = scene.frame_end - scene.frame_start + 1
-    if params.max_frames:
-        count = min(count, params.max_frames)
+    z = np.load(Path(animation) / "animation.npz")
+    fps = float(z["fps"])
+    count = len(z["basis"]) if not params.max_frames else min(len(z["basis"]), params.max_frames)
     azimuths = np.array([params.azimuth + (360.0 * i / count if params.orbit else 0.0) for i in range(count)])
-    fr = clip_framing(scene, params, azimuths, side, fps)
+    if params.engine == "raster":
+        doc, fr, raws = _raster_clip(params, rig, mesh, z, azimuths)
+    else:
+        doc, fr, raws = _blender_clip(params, rig, mesh, animation, fps, azimuths)
+    side = doc["side"]
     if fr.cut:
         ctx.warn(f"render: {fr.cut} frame(s) still reach the canvas border at max_margin {params.max_margin}")
-    bpy_render.resize(scene, fr.size)
     previews = []
-    views = [(float(azimuths[i]), params.elevation, tuple(fr.centres[i])) for i in range(count)]
-    raws = bpy_render.render_frames(scene, cam, [scene.frame_start + i for i in range(count)], views, fr.size)
     for i, (raw, dist) in enumerate(ctx.progress(raws, total=count, label="frames")):
         frame = to_frame(raw, params, dist, side)
         write_frame(ctx.out, i, frame, depth_scale(side))

@@ -25,6 +25,7 @@ if TYPE_CHECKING:
 
 
 FOOTPRINT_RATIO = 1.5
+BOX_PAD = 4  # pixels kept around the mask: more than the 5x5 blur and the gradient reach
 
 
 @dataclass
@@ -67,6 +68,24 @@ def stabilise(o: np.ndarray, points: np.ndarray, mask: np.ndarray, edge: np.ndar
     `points` (R, R, 3) rest-pose surface positions in pixels (tasks.common.frames.rest_points times the
     drawing's side), `mask`/`edge` (R, R) bool. Returns the stabilised (R, R, 3) uint8 frame and the
     memory for the next frame."""
+    import numpy as np
+
+    rows, cols = np.flatnonzero((mask | edge).any(1)), np.flatnonzero((mask | edge).any(0))
+    if not len(rows):
+        return o.copy(), SurfaceMemory(np.zeros((0, 3)), np.zeros((0, 3), np.float32), np.zeros(0))
+    # Everything below is local (5x5 at most) and every edge lies inside the box: the same result, fewer pixels.
+    y0, x0 = max(rows[0] - BOX_PAD, 0), max(cols[0] - BOX_PAD, 0)
+    box = slice(y0, rows[-1] + 1 + BOX_PAD), slice(x0, cols[-1] + 1 + BOX_PAD)
+    sub, nxt = _stabilise(o[box], points[box], mask[box], edge[box], memory, weight, tol, edge_band)
+    out = o.copy()
+    out[box] = sub
+    return out, nxt
+
+
+def _stabilise(o: np.ndarray, points: np.ndarray, mask: np.ndarray, edge: np.ndarray,
+               memory: SurfaceMemory | None, weight: float, tol: float, edge_band: int
+               ) -> tuple[np.ndarray, SurfaceMemory]:
+    """stabilise() on a box holding every mask and edge pixel."""
     import cv2
     import numpy as np
     from scipy.spatial import cKDTree

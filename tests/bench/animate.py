@@ -87,7 +87,7 @@ def edge_scores(out: Path, char: Path) -> dict:
     from spinup.task import TaskContext
     from tasks.common.frames import read_frame
     from tasks.render.keyframe import keyframe
-    from tasks.render.render import EdgeParams
+    from tasks.render.render import ImageParams
 
     from skimage.morphology import skeletonize
 
@@ -98,7 +98,7 @@ def edge_scores(out: Path, char: Path) -> dict:
         d = out / f"key-{method}"
         shutil.rmtree(d, ignore_errors=True)
         d.mkdir(parents=True)
-        keyframe(TaskContext(out=d), EdgeParams(edges=method), char / "prepare", char / "colorize", char / "rig")
+        keyframe(TaskContext(out=d), ImageParams(edges=method), char / "prepare", char / "colorize", char / "rig")
         res[method] = line_f1(read_frame(d, 0).edge, band, centre)
     return res
 

@@ -79,3 +79,22 @@ def test_weight_zero_is_the_identity():
     frames = [_frame(t) for t in range(3)]
     outs = [np.full((R, R, 3), 40 * (t + 1), np.uint8) for t in range(3)]
     assert all(np.array_equal(s, o) for s, o in zip(_run(frames, outs, 0.0), outs))
+
+
+def test_working_on_the_masks_box_gives_the_full_frames_result():
+    """stabilise() works on the box of the mask and edges (plus BOX_PAD): the same frames and memory as
+    the computation over the whole frame."""
+    from tasks.style.temporal import _stabilise
+
+    rng = np.random.default_rng(3)
+    frames = [_frame(s) for s in range(4)]
+    for f in frames:
+        f.edge[10:38, 10] = f.edge[20, 10:30] = True  # an outline and an occlusion line
+    outs = [rng.integers(0, 255, (R, R, 3), dtype=np.uint8) for _ in frames]
+    boxed = full = None
+    for f, o in zip(frames, outs):
+        p = rest_points(f) * R
+        a, boxed = stabilise(o, p, f.mask, f.edge, boxed, 0.7, 1.0, 2)
+        b, full = _stabilise(o, p, f.mask, f.edge, full, 0.7, 1.0, 2)
+        assert np.array_equal(a[f.mask], b[f.mask]) and np.array_equal(a[~f.mask], o[~f.mask])
+        assert np.array_equal(boxed.pos, full.pos) and np.array_equal(boxed.color, full.color)
