@@ -6,7 +6,7 @@ front (arms_up, step). A posed frame turns each limb bone (upper arm, forearm, t
 smallest rotation taking its rest direction on our rig to the direction of the generator's posed
 skeleton (meta.json views.pose_<pose>.joints.3d); the other bones follow their parent (hands, feet)
 or stay at rest (spine, head). Same layout as retarget's animation.npz: bones (B,) str, basis
-(1, B, 4) w x y z, root_location (1, 3), world (1, B, 4), fps.
+(1, B, 4) w x y z, root_location (1, 3), world (1, B, 4), hips (1, 3), fps.
 """
 
 from __future__ import annotations
@@ -83,4 +83,4 @@ def novel_pose(ctx: TaskContext, params: NovelPoseParams, rig: Path, seed: Path 
         parents = [names.index(b["parent"]) if b["parent"] else -1 for b in bones]
         basis = pose_basis(world, bpy_scene.rest_rotations(arm, names), parents)
     write_npz(ctx.out / "animation.npz", bones=np.array(names), basis=basis, root_location=np.zeros((1, 3)),
-              world=world, fps=np.float64(1.0))
+              world=world, hips=np.asarray(bones[0]["head"], np.float64)[None], fps=np.float64(1.0))

@@ -183,6 +183,10 @@ def _raster_clip(params: RenderParams, rig: Path, mesh: Path, z: Any, azimuths: 
     """Frame and render the clip with CPU skinning and the z-buffer: (rig doc, framing, frames iterator)."""
     from tasks.motion.skinning import Skin, bone_transforms
 
+    missing = [k for k in ("world", "hips") if k not in z.files]
+    if missing:
+        raise InputError(f"render: animation.npz has no {' or '.join(missing)}; expected retarget's output "
+                         "(world rotations and hips per frame), or engine = \"blender\" for basis-only files")
     doc, verts, faces, colors, (idx, wt) = load_character(rig, mesh)
     skin, bones, world, hips = Skin(verts, idx, wt), doc["bones"], z["world"], z["hips"]
 

@@ -186,39 +186,11 @@ def _nn() -> SimpleNamespace:
                 y = y + self.bias.to(y.dtype).view(1, -1, 1, 1)
             return y
 
-    def replicate_pad(x: torch.Tensor, p: int) -> torch.Tensor:
-        """F.pad(x, (p,) * 4, mode="replicate") as a zero pad plus border copies: the same values, ~4× faster
-        on channels-last CPU tensors (F.pad's replicate mode has no channels-last kernel)."""
-        y = F.pad(x, (p, p, p, p))
-        y[:, :, :p, p:-p] = x[:, :, :1]
-        y[:, :, -p:, p:-p] = x[:, :, -1:]
-        y[:, :, :, :p] = y[:, :, :, p:p + 1]
-        y[:, :, :, -p:] = y[:, :, :, -p - 1:-p]
-        return y
-
-    class Conv2d(nn.Conv2d):
-        """nn.Conv2d whose replicate padding goes through replicate_pad (same weights and state dict)."""
-
-        def _conv_forward(self, x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None) -> torch.Tensor:
-            if self.padding_mode != "replicate" or not self.padding[0]:
-                return super()._conv_forward(x, weight, bias)
-            return F.conv2d(replicate_pad(x, self.padding[0]), weight, bias, self.stride, 0, self.dilation, self.groups)
-
-    def up_cat(z: torch.Tensor, skip: torch.Tensor) -> torch.Tensor:
-        """torch.cat([nearest ×2 upsample of z, skip], 1) written into one channels-last buffer (the same
-        values, ~1.7× faster than interpolate + cat here)."""
-        b, c, h, w = z.shape
-        out = torch.empty((b, c + skip.shape[1], 2 * h, 2 * w), dtype=z.dtype, device=z.device,
-                          memory_format=torch.channels_last)
-        out[:, c:] = skip
-        out[:, :c].unflatten(3, (w, 2)).unflatten(2, (h, 2)).copy_(z[:, :, :, None, :, None].expand(b, c, h, 2, w, 2))
-        return out
-
     def conv(cin: int, cout: int, k: int, ric: int | None, stride: int = 1) -> nn.Module:
         """RIC conv of rank `ric` for 3×3 stride-1 layers when `ric` is not None, a plain conv otherwise."""
         if ric is not None and k == 3 and stride == 1:
             return RICConv2d(cin, cout, rank=ric)
-        return Conv2d(cin, cout, k, stride, k // 2, bias=False, padding_mode="replicate" if stride == 1 else "zeros")
+        return nn.Conv2d(cin, cout, k, stride, k // 2, bias=False, padding_mode="replicate" if stride == 1 else "zeros")
 
     class ConvNorm(nn.Sequential):
         """conv (RIC or plain) → batch norm (or nothing) → ReLU (optional)."""
@@ -273,8 +245,8 @@ def _nn() -> SimpleNamespace:
             s0 = self.stem(x)
             s1 = self.down1(s0)
             z = self.blocks(self.proj(self.down2(s1)))
-            z = self.up1(up_cat(z, s1))
-            z = self.up2(up_cat(z, s0))
+            z = self.up1(torch.cat([F.interpolate(z, scale_factor=2.0, mode="nearest"), s1], 1))
+            z = self.up2(torch.cat([F.interpolate(z, scale_factor=2.0, mode="nearest"), s0], 1))
             y = self.head(self.smooth(self.outer(z)))
             if self.residual:  # predict a change of the input colour (channels 0..2)
                 return torch.clamp(x[:, :3].to(y.dtype) + y, -1.0, 1.0)
@@ -342,7 +314,7 @@ def _nn() -> SimpleNamespace:
             return [f0, f1, f2]
 
     return SimpleNamespace(RICConv2d=RICConv2d, StyleUNet=StyleUNet, PatchGAN=PatchGAN, Features=Features,
-                           ConvNorm=ConvNorm, replicate_pad=replicate_pad, up_cat=up_cat)
+                           ConvNorm=ConvNorm)
 
 
 def build(**config: Any):  # -> torch.nn.Module

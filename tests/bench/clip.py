@@ -1,6 +1,6 @@
 """Clip benchmark (issue 18): what a user waits for when they add a motion to a trained character.
 
-    .venv/bin/python -m tests.bench.clip               # char1: cold build, 3 new motions, old-vs-new stylize
+    .venv/bin/python -m tests.bench.clip               # char1: cold build, 3 new motions, raster vs Blender render
     .venv/bin/python -m tests.bench.clip --repeats 1   # one new motion
 
 Runs the real CLI (`spinup make JOB -j 2 --report`) on a job of char1 with 2-s clips at 12 frames/s
@@ -8,8 +8,8 @@ and the front and orbit cameras, in a store of its own (bench/store-clip, kept b
 character is built once). Each "new motion" is a bundled motion seen from a camera turned by a few
 thousandths of a degree (a fresh turn per run and repeat): the same work as a new motion, with
 fresh frames, so render, stylize and encode run (retarget too, the first time a motion is seen)
-while everything trained for char1 stays cached. The first motion's clips are then stylised again with the
-settings this replaced (`bf16 = true`, no crop) and with fp32 on full frames, in the same run.
+while everything trained for char1 stays cached. The first motion's clips are then made again with
+`engine = "blender"` (the renderer before the CPU z-buffer), in the same run, for the ratio.
 Writes bench/results/clip.json and prints a table.
 """
 
@@ -60,6 +60,27 @@ def frames_of(report: dict) -> int:
     return sum(f.endswith("_stylized.png") for f in files)
 
 
+def render_engines(store: Path, job: Path, work: Path, motion: str, azimuth: float) -> dict[str, float]:
+    """Seconds of the render task for both clips of `job` with each engine, one fresh process per render
+    (imports included, as a task pays them), the two engines interleaved on an otherwise idle machine."""
+    out = work / "export"
+    subprocess.run([SPINUP, "--store", str(store), "export", str(job), str(out)], check=True,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    char = out / "char1"
+    total = {"raster": 0.0, "blender": 0.0}
+    for orbit in (False, True):
+        for engine in total:
+            code = (f"import time, tempfile; from pathlib import Path; t = time.perf_counter()\n"
+                    f"from spinup.task import TaskContext\nfrom tasks.render.render import render, RenderParams\n"
+                    f"c = Path({str(char)!r})\nwith tempfile.TemporaryDirectory(dir={str(work)!r}) as d:\n"
+                    f"    render(TaskContext(out=Path(d)), RenderParams(engine={engine!r}, orbit={orbit}, "
+                    f"azimuth={azimuth}), c / 'colorize', c / 'rig', c / {motion!r} / 'retarget')\n"
+                    f"    print(time.perf_counter() - t)")
+            p = subprocess.run([sys.executable, "-c", code], cwd=REPO, check=True, capture_output=True, text=True)
+            total[engine] += float(p.stdout.strip().splitlines()[-1])
+    return {f"render_{e}_alone_s": round(s, 2) for e, s in total.items()}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--store", type=Path, default=REPO / "bench" / "store-clip")
@@ -87,23 +108,16 @@ def main(argv: list[str] | None = None) -> int:
         n = frames_of(rows)
         row = {"motion": motion, "frames_per_clip": n, "wall_s": round(wall, 2),
                **{f"{t}_s": round(sum(ran(rows, t)), 2) for t in CLIP_STAGES}}
-        if k == 0:  # the old settings run ~7x slower here: once is enough for the ratio
-            old = work / f"motion{k}_old.toml"
-            old.write_text(job_text(motion, azimuth, "[params.stylize]\nbf16 = true\ncrop = false\n"))
-            _, old_rows = make(args.store, old, work / f"motion{k}_old.json")
-            row["stylize_old_s"] = round(sum(ran(old_rows, "stylize")), 2)
-            nocrop = work / f"motion{k}_nocrop.toml"
-            nocrop.write_text(job_text(motion, azimuth, "[params.stylize]\ncrop = false\n"))
-            _, nc_rows = make(args.store, nocrop, work / f"motion{k}_nocrop.json")
-            row["stylize_nocrop_s"] = round(sum(ran(nc_rows, "stylize")), 2)
+        if k == 0:
+            row.update(render_engines(args.store, job, work, motion, azimuth))
         clips.append(row)
         print(json.dumps(row), flush=True)
     n2 = 2 * clips[0]["frames_per_clip"]  # two clips (front, orbit) per motion
     med = {k: statistics.median(c[k] for c in clips if k in c) for k in clips[0] if k.endswith("_s")}
     result["new_motion"] = {"clips": clips, "median": med,
                             "per_frame_task_s": {t: round(med[f"{t}_s"] / n2, 3) for t in CLIP_STAGES},
-                            "stylize_old_per_frame_s": round(med["stylize_old_s"] / n2, 3),
-                            "stylize_nocrop_per_frame_s": round(med["stylize_nocrop_s"] / n2, 3),
+                            "render_alone_per_frame_s": {e: round(med[f"render_{e}_alone_s"] / n2, 3)
+                                                         for e in ("raster", "blender")},
                             "wall_per_frame_s": round(med["wall_s"] / n2, 3)}
     out = REPO / "bench" / "results" / "clip.json"
     out.write_text(json.dumps(result, indent=2) + "\n")
@@ -111,8 +125,8 @@ def main(argv: list[str] | None = None) -> int:
     print("| stage, per frame (640², -j 2) | task seconds |\n|---|---|")
     for t in CLIP_STAGES:
         print(f"| {t} | {result['new_motion']['per_frame_task_s'][t]} |")
-    print(f"| stylize with the old settings (bf16, full frame) | {result['new_motion']['stylize_old_per_frame_s']} |")
-    print(f"| stylize, fp32, full frame | {result['new_motion']['stylize_nocrop_per_frame_s']} |")
+    alone = result["new_motion"]["render_alone_per_frame_s"]
+    print(f"| render alone (one process at a time): raster {alone['raster']}, blender {alone['blender']} |")
     print(f"new motion, 2 clips of {clips[0]['frames_per_clip']} frames: {round(med['wall_s'], 2)} s wall "
           f"({result['new_motion']['wall_per_frame_s']} s per frame); goal <= 20 s")
     return 0

@@ -77,3 +77,18 @@ print(json.dumps({{"err": err, "moved": moved}}))
 """)
     assert len(got["err"]) >= 8 and max(got["err"]) < 2e-3  # pixels; Blender deforms in float32
     assert got["moved"] > 20  # a cartwheel: the comparison is not of rest poses
+
+
+def test_an_animation_without_world_rotations_is_refused_in_one_line(renders, tmp_path):
+    from spinup.errors import InputError
+    from spinup.task import TaskContext
+    from tasks.render.render import RenderParams, render
+
+    d = renders["raster"]
+    z = dict(np.load(d / "cw" / "retarget" / "animation.npz"))
+    (tmp_path / "anim").mkdir()
+    np.savez(tmp_path / "anim" / "animation.npz", **{k: v for k, v in z.items() if k != "hips"})
+    (tmp_path / "out").mkdir()
+    with pytest.raises(InputError, match="animation.npz has no hips; expected retarget's output"):
+        render(TaskContext(out=tmp_path / "out"), RenderParams(), d / "colorize", d / "rig", tmp_path / "anim")
+    assert not any((tmp_path / "out").iterdir())

@@ -133,36 +133,3 @@ def colour_tables(path) -> tuple[bytes, list[bytes]]:
         i += 1
     return glob, tables
 
-
-@pytest.mark.parametrize("p", [1, 3])
-def test_replicate_pad_is_torchs_replicate_mode_forward_and_backward(p):
-    from torch.nn import functional as F
-
-    from tasks.style.style_net import _nn
-
-    x = torch.randn(2, 5, 9, 7).contiguous(memory_format=torch.channels_last).requires_grad_()
-    x2 = x.detach().clone().requires_grad_()
-    a, b = _nn().replicate_pad(x, p), F.pad(x2, (p,) * 4, mode="replicate")
-    assert torch.equal(a, b)
-    g = torch.randn_like(a)
-    (a * g).sum().backward()
-    (b * g).sum().backward()
-    torch.testing.assert_close(x.grad, x2.grad, rtol=0, atol=1e-5)
-
-
-def test_up_cat_is_interpolate_then_cat_forward_and_backward():
-    from torch.nn import functional as F
-
-    from tasks.style.style_net import _nn
-
-    z = torch.randn(2, 6, 5, 4).contiguous(memory_format=torch.channels_last).requires_grad_()
-    s = torch.randn(2, 3, 10, 8).contiguous(memory_format=torch.channels_last).requires_grad_()
-    z2, s2 = (t.detach().clone().requires_grad_() for t in (z, s))
-    a = _nn().up_cat(z, s)
-    b = torch.cat([F.interpolate(z2, scale_factor=2.0, mode="nearest"), s2], 1)
-    assert torch.equal(a, b) and a.is_contiguous(memory_format=torch.channels_last)
-    g = torch.randn_like(a)
-    (a * g).sum().backward()
-    (b * g).sum().backward()
-    torch.testing.assert_close(z.grad, z2.grad, rtol=0, atol=1e-5)
-    assert torch.equal(s.grad, s2.grad)
