@@ -24,6 +24,13 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
                           "perceptual": "random", "holdout": 0.0, "rot90": False, "bf16": False, "ric": "none",
                           "overlap": True},
     },
+    # Narrower U-Nets (widths 4…16 instead of 8…32): inference 3.6x and a training step 1.9x faster on
+    # this CPU, the same novel-view score, but 0.2-1.2 dB lower rest-frame PSNR on the bundled
+    # drawings (docs/speed.md, session 8).
+    "fast": {
+        "train_texture": {"width": 4},
+        "train_outline": {"width": 4},
+    },
     # Small images for end-to-end tests: every stage runs, in seconds.
     "tiny": {
         "prepare": {"resolution": 128},

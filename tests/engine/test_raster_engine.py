@@ -4,7 +4,6 @@ same framing; its skinning is Blender's armature deformation."""
 
 from __future__ import annotations
 
-import json
 import shutil
 from pathlib import Path
 
