@@ -11,21 +11,17 @@ from pathlib import Path
 
 from spinup.task import TaskContext, task
 from tasks.common.frames import on_white
-from tasks.render.render import ImageParams, build_scene, depth_scale, load_character, rest_attribute, to_frame
+from tasks.render.render import (ImageParams, build_scene, depth_scale, load_character, raster_frames, rest_attribute,
+                                 to_frame)
 
 
 def rest_render(params: ImageParams, mesh: Path, rig: Path) -> tuple:
     """Render the rest pose from the front at the drawing's size: (RawFrame, camera distance, side)."""
-    import numpy as np
-
     if params.engine == "raster":
-        from tasks.common.zbuffer import render_mesh
-        from tasks.render.framing import view_axes
-
         doc, verts, faces, colors, _ = load_character(rig, mesh)
         side = doc["side"]
-        raw, dist = render_mesh(verts, faces, colors / 255.0, rest_attribute(verts, side), view_axes(0.0, 0.0),
-                                np.array([side / 2, side / 2, 0.0]), side)
+        view = (0.0, 0.0, (side / 2, side / 2, 0.0))
+        raw, dist = next(raster_frames(lambda i: verts, faces, colors, rest_attribute(verts, side), [view], side))
         return raw, dist, side
     from tasks.blender import bpy_render
 

@@ -165,6 +165,11 @@ def clip_framing(posed: Callable[[int], np.ndarray], params: RenderParams, azimu
     return fit_framing(ext, axes, side, size0, params.max_margin, params.fit_pad * side, max(1, round(fps)))
 
 
+def clip_views(fr: Any, azimuths: np.ndarray, params: RenderParams) -> list[tuple[float, float, tuple]]:
+    """The (azimuth, elevation, look-at point) of each frame of a framed clip."""
+    return [(float(a), params.elevation, tuple(c)) for a, c in zip(azimuths, fr.centres)]
+
+
 def raster_frames(posed: Callable[[int], np.ndarray], faces: np.ndarray, colors: np.ndarray, rest: np.ndarray,
                   views: list[tuple[float, float, tuple]], size: int) -> Iterator[tuple[Any, float]]:
     """Z-buffer frame i of `posed` (V, 3) with (V, 3) uint8 colours and (V, 3) rest attributes from
@@ -195,8 +200,8 @@ def _raster_clip(params: RenderParams, rig: Path, mesh: Path, z: Any, azimuths: 
 
     side = doc["side"]
     fr = clip_framing(posed, params, azimuths, side, float(z["fps"]))
-    views = [(float(azimuths[i]), params.elevation, tuple(fr.centres[i])) for i in range(len(azimuths))]
-    return doc, fr, raster_frames(posed, faces, colors, rest_attribute(verts, side), views, fr.size)
+    return doc, fr, raster_frames(posed, faces, colors, rest_attribute(verts, side), clip_views(fr, azimuths, params),
+                                  fr.size)
 
 
 def _blender_clip(params: RenderParams, rig: Path, mesh: Path, animation: Path, fps: float, azimuths: np.ndarray
@@ -213,8 +218,8 @@ def _blender_clip(params: RenderParams, rig: Path, mesh: Path, animation: Path, 
 
     fr = clip_framing(posed, params, azimuths, doc["side"], fps)
     bpy_render.resize(scene, fr.size)
-    views = [(float(azimuths[i]), params.elevation, tuple(fr.centres[i])) for i in range(len(azimuths))]
-    return doc, fr, bpy_render.render_frames(scene, cam, [start + i for i in range(len(azimuths))], views, fr.size)
+    frames = [start + i for i in range(len(azimuths))]
+    return doc, fr, bpy_render.render_frames(scene, cam, frames, clip_views(fr, azimuths, params), fr.size)
 
 
 @task(params=RenderParams, inputs=("mesh", "rig", "animation"), outputs=("frames.json", "preview.gif"),
