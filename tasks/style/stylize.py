@@ -25,8 +25,8 @@ class StylizeParams(Params):
     batch: int = Field(2, ge=1, description="frames per network pass, count")
     bf16: bool = Field(False, description="bfloat16 autocast for the network passes (~2x faster with AMX, 7-10x slower "
                                            "without native bf16), flag")
-    crop: bool = Field(True, description="run the nets on the box of each batch's masks grown by their receptive "
-                       "radius (the same pixels under the alpha; outside it O' is F), flag")
+    crop: bool = Field(True, description="run the nets' lean graph on the box of each batch's masks grown by their "
+                       "receptive radius (the full frames' pixels under the alpha to ~3e-6; outside it O' is F), flag")
     temporal: float = Field(0.7, ge=0, lt=1, description="share of the previous stabilised frame blended into "
                             "each pixel of O at the same surface point (0 = every frame alone), fraction")
     temporal_band: int = Field(2, ge=0, description="pixels within this distance of G_edge (either frame) keep the "
@@ -40,22 +40,27 @@ class StylizeParams(Params):
 def stylize_frames(tex, outl, frames: list, bf16: bool = False, batch: int = 2, crop: int | None = None):
     """Run both nets on a list of tasks.common.frames.Frame; returns (O' list, O list) of (R, R, 3) uint8.
 
-    `crop` (pixels beyond the nets' reach, or None for full frames): see tasks.style.style_training.infer.
+    `crop` (pixels kept around the masks' box, or None for full frames through the reference graph):
+    see tasks.style.unet_window.infer_window.
     `tex` None: `outl` is a single network reading F (O' = F)."""
     import numpy as np
 
     from tasks.style.style_net import receptive_radius
     from tasks.style.style_training import infer, outline_input, texture_input, to_uint8
+    from tasks.style.unet_window import infer_window
+
+    def run(net, x, keep):
+        if crop is None:
+            return to_uint8(infer(net, x, batch=batch, bf16=bf16))
+        return to_uint8(infer_window(net, x, batch=batch, bf16=bf16, crop=keep))
 
     if tex is None:
         o1 = np.stack([f.color for f in frames])
     else:
-        x1 = np.stack([texture_input(f.color, f.mask, f.pos) for f in frames])
         # U_outline reads O' up to its own reach beyond the box it keeps: O' must be exact that far too
-        crop1 = None if crop is None else crop + receptive_radius(outl.config)
-        o1 = to_uint8(infer(tex, x1, batch=batch, bf16=bf16, crop=crop1))
-    x2 = np.stack([outline_input(o, f.edge, f.mask, f.pos) for o, f in zip(o1, frames)])
-    o2 = to_uint8(infer(outl, x2, batch=batch, bf16=bf16, crop=crop))
+        o1 = run(tex, np.stack([texture_input(f.color, f.mask, f.pos) for f in frames]),
+                 None if crop is None else crop + receptive_radius(outl.config))
+    o2 = run(outl, np.stack([outline_input(o, f.edge, f.mask, f.pos) for o, f in zip(o1, frames)]), crop)
     return list(o1), list(o2)
 
 

@@ -17,6 +17,8 @@ neighbours also found a match: scattered matches blend faintly, whole regions fu
 
 from __future__ import annotations
 
+import functools
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -88,7 +90,6 @@ def _stabilise(o: np.ndarray, points: np.ndarray, mask: np.ndarray, edge: np.nda
     """stabilise() on a box holding every mask and edge pixel."""
     import cv2
     import numpy as np
-    from scipy.spatial import cKDTree
 
     free = edge_distance(edge) if edge_band > 0 else np.full(mask.shape, np.inf, np.float32)
     here = mask & (free > edge_band)
@@ -96,10 +97,8 @@ def _stabilise(o: np.ndarray, points: np.ndarray, mask: np.ndarray, edge: np.nda
     out = o.astype(np.float32)
     vals = out[here]
     if memory is not None and weight > 0 and len(memory.pos) and len(pts):
-        # an unbalanced tree builds 3x faster and queries as fast on these grid-like points
-        tree = cKDTree(memory.pos, balanced_tree=False, compact_nodes=False)
-        d, j = tree.query(pts, distance_upper_bound=tol)
-        ok = np.isfinite(d)
+        j = nearest_within(memory.pos, pts, tol)
+        ok = j >= 0
         ok[ok] = memory.footprint[j[ok]] <= FOOTPRINT_RATIO * np.maximum(fp[ok], 1e-6)
         found = np.zeros(mask.shape, np.float32)
         found[here] = ok
@@ -109,3 +108,53 @@ def _stabilise(o: np.ndarray, points: np.ndarray, mask: np.ndarray, edge: np.nda
     lend = free[here] > 2 * edge_band
     nxt = SurfaceMemory(pts[lend], vals[lend], fp[lend])
     return np.clip(np.rint(out), 0, 255).astype(np.uint8), nxt
+
+
+def nearest_within(points: np.ndarray, queries: np.ndarray, tol: float) -> np.ndarray:
+    """Index into (K, 3) `points` of the nearest one to each of (Q, 3) `queries` closer than `tol`, else -1;
+    (Q,) int64. Equal distances go to the lower index.
+
+    A grid of `tol`-sized cells over x, y (every point closer than `tol` lies in the query's cell or one of
+    its 8 neighbours), points sorted by cell: one pass over each query's 3x3 cells, ~15x faster than
+    building and querying a KD tree over the ~100 k surface points of a 640² frame."""
+    import numpy as np
+
+    points = np.ascontiguousarray(points, np.float64)
+    queries = np.ascontiguousarray(queries, np.float64)
+    out = np.full(len(queries), -1, np.int64)
+    if not len(points) or not len(queries):
+        return out
+    lo = points[:, :2].min(0)
+    cells = np.floor((points[:, :2] - lo) / tol).astype(np.int64)
+    nx, ny = int(cells[:, 0].max()) + 1, int(cells[:, 1].max()) + 1
+    key = cells[:, 1] * nx + cells[:, 0]
+    order = np.argsort(key, kind="stable")
+    start = np.searchsorted(key[order], np.arange(nx * ny + 1))
+    _compiled(_nearest)(points[order], queries, float(tol), lo[0], lo[1], nx, ny, order, start, out)
+    return out
+
+
+@functools.cache
+def _compiled(fn):
+    """The numba-compiled (cached on disk) version of a loop of this module."""
+    import numba
+
+    return numba.njit(cache=True, nogil=True)(fn)
+
+
+def _nearest(points, queries, tol, x0, y0, nx, ny, order, start, out):
+    """Fill out[q] with the index of the nearest point within `tol` of query q (see nearest_within);
+    `points` sorted by cell, `order` their indices."""
+    tol2 = tol * tol
+    for q in range(queries.shape[0]):
+        qx, qy, qz = queries[q, 0], queries[q, 1], queries[q, 2]
+        cx, cy = int(math.floor((qx - x0) / tol)), int(math.floor((qy - y0) / tol))
+        best, arg = tol2, -1
+        for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
+            for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
+                c = gy * nx + gx
+                for k in range(start[c], start[c + 1]):
+                    d = (points[k, 0] - qx) ** 2 + (points[k, 1] - qy) ** 2 + (points[k, 2] - qz) ** 2
+                    if d < best or (d == best and arg >= 0 and order[k] < arg):
+                        best, arg = d, order[k]
+        out[q] = arg

@@ -60,12 +60,45 @@ def test_cropped_stylisation_gives_the_full_frames_pixels_under_the_alpha():
     fr = frames()
     full = stylize_frames(tex, outl, fr, batch=2)
     cropped = stylize_frames(tex, outl, fr, batch=2, crop=0)
-    for f, a, b in zip(fr, full[1], cropped[1]):
-        assert np.array_equal(a[f.mask], b[f.mask])
-    for f, a, b in zip(fr, full[0], cropped[0]):
-        assert np.array_equal(a[f.mask], b[f.mask])
+    for f, a, b in zip([*fr, *fr], [*full[1], *full[0]], [*cropped[1], *cropped[0]]):
+        d = np.abs(a[f.mask].astype(int) - b[f.mask])  # the lean graph sums in another order (docs: ~3e-6)
+        assert d.max() <= 1 and (d > 0).mean() <= 1e-4
     # the crop really skips the paper: outside the box (both nets' reach, 74 px here) O' is F itself
     assert np.array_equal(cropped[0][0][0, 0], fr[0].color[0, 0])
+
+
+@pytest.mark.parametrize("cfg", [{}, dict(blocks=5, k_outer=7, smoothers=2, residual=False, widths=(8, 16, 32, 24, 32, 16))])
+def test_the_lean_window_graph_computes_the_reference_nets_sums(cfg):
+    from tasks.style.unet_window import WindowUNet
+
+    m = trained_like(2, **cfg)  # the second config has a 7x7 stem and outer conv, a 1x1 projection, tanh
+    x = torch.from_numpy(np.random.default_rng(3).uniform(-1, 1, (2, 6, 160, 128)).astype(np.float32))
+    with torch.inference_mode():
+        ref, got = m(x), WindowUNet(m)(x.contiguous(memory_format=torch.channels_last))
+    r = receptive_radius(m.config)  # beyond that from the border only the padding differs
+    diff = (ref - got)[..., r:-r, r:-r].abs().max().item()
+    assert diff < 2e-5
+    assert (ref - got).abs().max().item() > 1e-3  # and it does differ where the padding reaches
+
+
+def test_a_character_near_the_frames_border_is_stylised_as_in_the_middle():
+    """The window runs past the frame as the paper goes on: shifting the character to the border changes
+    no pixel of a net's output under it (the old crop padded at the frame's border instead)."""
+    from tasks.style.style_training import texture_input
+    from tasks.style.unet_window import infer_window
+
+    m = trained_like(0)
+    f = frames(1, 400)[0]
+    mid = texture_input(f.color, f.mask, f.pos)[None]
+    rows, cols = np.nonzero(f.mask)
+    y, x = (rows[0] - 8) // 4 * 4, (cols[0] - 8) // 4 * 4  # a shift on the nets' 4-pixel grid
+    box = (slice(y, y + 200), slice(x, x + 200))
+    near = np.ascontiguousarray(mid[:, :, box[0], box[1]])  # the character 8-11 px from the top and left
+    a = infer_window(m, near)
+    b = infer_window(m, mid)[:, :, box[0], box[1]]
+    inside = near[0, 3] > 0.5
+    assert inside.sum() == f.mask.sum()
+    assert np.abs(a - b)[0][:, inside].max() < 1e-6
 
 
 def test_an_empty_frame_passes_through_and_ric_nets_run_on_full_frames():

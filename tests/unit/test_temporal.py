@@ -98,3 +98,23 @@ def test_working_on_the_masks_box_gives_the_full_frames_result():
         b, full = _stabilise(o, p, f.mask, f.edge, full, 0.7, 1.0, 2)
         assert np.array_equal(a[f.mask], b[f.mask]) and np.array_equal(a[~f.mask], o[~f.mask])
         assert np.array_equal(boxed.pos, full.pos) and np.array_equal(boxed.color, full.color)
+
+
+def test_grid_nearest_finds_what_a_kd_tree_finds():
+    """nearest_within (the grid that replaced scipy's cKDTree): the same matches, the same distances."""
+    from scipy.spatial import cKDTree
+
+    from tasks.style.temporal import nearest_within
+
+    rng = np.random.default_rng(5)
+    lo, hi = np.array([0, 0, 0]), np.array([60, 60, 3])  # a slab, as a surface seen from one side is
+    pts = np.round(rng.uniform(lo, hi, (4000, 3)) * 8) / 8  # on a 1/8 grid: many equal distances
+    qry = np.round(rng.uniform(lo - 2, hi + 2, (5000, 3)) * 8) / 8
+    d, j = cKDTree(pts).query(qry, distance_upper_bound=1.0)
+    got = nearest_within(pts, qry, 1.0)
+    found = np.isfinite(d)
+    assert 500 < found.sum() < 4500 and np.array_equal(got >= 0, found)
+    assert np.array_equal(np.linalg.norm(pts[got[found]] - qry[found], axis=1), d[found])
+    tie = got[found] != j[found]
+    assert tie.sum() > 0 and np.all(got[found][tie] < j[found][tie])  # ties go to the lower index
+    assert np.array_equal(nearest_within(pts[:0], qry, 1.0), np.full(len(qry), -1))
