@@ -22,7 +22,8 @@ from spinup.task import Field, Params, TaskContext, task
 class StylizeParams(Params):
     """Inference settings."""
 
-    batch: int = Field(2, ge=1, description="frames per network pass, count")
+    batch: int = Field(1, ge=1, description="frames per network pass (one: the tightest box; 0.30 against 0.38-0.41 s "
+                       "per 640² frame for two), count")
     bf16: bool = Field(False, description="bfloat16 autocast for the network passes (~2x faster with AMX, 7-10x slower "
                                            "without native bf16), flag")
     crop: bool = Field(True, description="run the nets' lean graph on the box of each batch's masks grown by their "
@@ -41,26 +42,24 @@ def stylize_frames(tex, outl, frames: list, bf16: bool = False, batch: int = 2, 
     """Run both nets on a list of tasks.common.frames.Frame; returns (O' list, O list) of (R, R, 3) uint8.
 
     `crop` (pixels kept around the masks' box, or None for full frames through the reference graph):
-    see tasks.style.unet_window.infer_window.
+    see tasks.style.unet_window.window_passes.
     `tex` None: `outl` is a single network reading F (O' = F)."""
     import numpy as np
 
     from tasks.style.style_net import receptive_radius
-    from tasks.style.style_training import infer, outline_input, texture_input, to_uint8
-    from tasks.style.unet_window import infer_window
+    from tasks.style.style_training import infer, overlay_edges, texture_input, to_uint8
+    from tasks.style.unet_window import stylize_window
 
-    def run(net, x, keep):
+    def run(net, rgb, keep):
+        x = np.stack([texture_input(c, f.mask, f.pos) for c, f in zip(rgb, frames)])
         if crop is None:
             return to_uint8(infer(net, x, batch=batch, bf16=bf16))
-        return to_uint8(infer_window(net, x, batch=batch, bf16=bf16, crop=keep))
+        return stylize_window(net, x, np.stack(rgb), batch=batch, bf16=bf16, crop=keep)
 
-    if tex is None:
-        o1 = np.stack([f.color for f in frames])
-    else:
-        # U_outline reads O' up to its own reach beyond the box it keeps: O' must be exact that far too
-        o1 = run(tex, np.stack([texture_input(f.color, f.mask, f.pos) for f in frames]),
-                 None if crop is None else crop + receptive_radius(outl.config))
-    o2 = run(outl, np.stack([outline_input(o, f.edge, f.mask, f.pos) for o, f in zip(o1, frames)]), crop)
+    rgb = [f.color for f in frames]
+    # U_outline reads O' up to its own reach beyond the box it keeps: O' must be exact that far too
+    o1 = np.stack(rgb) if tex is None else run(tex, rgb, None if crop is None else crop + receptive_radius(outl.config))
+    o2 = run(outl, [overlay_edges(o, f.edge) for o, f in zip(o1, frames)], crop)  # U_outline reads O' + G_edge
     return list(o1), list(o2)
 
 

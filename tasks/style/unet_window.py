@@ -126,38 +126,47 @@ def window_input(xb: np.ndarray, y0: int, y1: int, x0: int, x1: int) -> np.ndarr
     return np.concatenate([np.pad(inner[:, :3], pad, mode="edge"), np.pad(inner[:, 3:], pad)], 1).astype(np.float32)
 
 
-def infer_window(model, x: np.ndarray, batch: int = 2, bf16: bool = False, crop: int = 0) -> np.ndarray:
-    """Run a fused U-Net on the box of the masks (channel 3) of each `batch` frames grown by `crop` pixels:
-    (B, C, H, W) float32 → (B, 3, H, W) float32, the net's output on that box, the input RGB elsewhere.
-    RIC nets run on full frames (style_training.infer)."""
+def window_passes(model, x: np.ndarray, batch: int = 2, bf16: bool = False, crop: int = 0):
+    """Run a fused plain U-Net on the box of the masks (channel 3) of each `batch` frames of (B, C, H, W)
+    float32 `x`, grown by `crop` pixels and clipped to the frame; yields (i, (y0, y1, x0, x1), y) with y the
+    (b, 3, y1 - y0, x1 - x0) float32 output on that box of frames i:i+b (batches without mask are skipped)."""
     import numpy as np
     import torch
 
     from tasks.common.torch_model import torch_threads
     from tasks.style.style_net import receptive_radius
-    from tasks.style.style_training import infer
 
-    if model.config.get("ric", "none") != "none":
-        return infer(model, x, batch=batch, bf16=bf16)
     net = WindowUNet(model)
     n, _, h, w = x.shape
     m, radius = getattr(model, "multiple", 4), receptive_radius(model.config)
     dev = next(model.parameters()).device
     torch.set_num_threads(torch_threads())
-    out = np.clip(x[:, :3], -1.0, 1.0).astype(np.float32)
     with torch.inference_mode(), torch.autocast(device_type=dev.type, dtype=torch.bfloat16, enabled=bf16):
         for i in range(0, n, max(1, batch)):
             xb = x[i:i + batch]
             on = (xb[:, 3] > 0.5).any(0)
             rows, cols = np.flatnonzero(on.any(1)), np.flatnonzero(on.any(0))
             if not len(rows):
-                continue  # no mask in these frames: nothing to keep
-            # kept box (clipped to the frame), and the window around it on the net's 4-pixel grid
+                continue
+            # the kept box, and the window around it on the net's 4-pixel grid (it may run past the frame)
             ky0, ky1 = max(rows[0] - crop, 0), min(rows[-1] + 1 + crop, h)
             kx0, kx1 = max(cols[0] - crop, 0), min(cols[-1] + 1 + crop, w)
             y0, x0 = (ky0 - radius) // m * m, (kx0 - radius) // m * m
             y1, x1 = y0 - (y0 - ky1 - radius) // m * m, x0 - (x0 - kx1 - radius) // m * m
             t = torch.from_numpy(window_input(xb, y0, y1, x0, x1)).to(dev)
-            y = net(t.contiguous(memory_format=torch.channels_last)).float().cpu().numpy()
-            out[i:i + batch, :, ky0:ky1, kx0:kx1] = y[:, :, ky0 - y0:ky1 - y0, kx0 - x0:kx1 - x0]
+            y = net(t.contiguous(memory_format=torch.channels_last))[:, :, ky0 - y0:ky1 - y0, kx0 - x0:kx1 - x0]
+            yield i, (ky0, ky1, kx0, kx1), y.float().cpu().numpy()
+
+
+def stylize_window(model, x: np.ndarray, base: np.ndarray, batch: int = 2, bf16: bool = False,
+                   crop: int = 0) -> np.ndarray:
+    """Return (B, H, W, 3) uint8: `base` (B, H, W, 3) uint8, the RGB of guidance `x` (B, C, H, W), with the
+    net's output on each batch's kept box (window_passes). RIC nets run on full frames (style_training.infer)."""
+    from tasks.style.style_training import infer, to_uint8
+
+    if model.config.get("ric", "none") != "none":
+        return to_uint8(infer(model, x, batch=batch, bf16=bf16))
+    out = base.copy()
+    for i, (y0, y1, x0, x1), y in window_passes(model, x, batch, bf16, crop):
+        out[i:i + len(y), y0:y1, x0:x1] = to_uint8(y)
     return out

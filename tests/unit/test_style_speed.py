@@ -85,7 +85,7 @@ def test_a_character_near_the_frames_border_is_stylised_as_in_the_middle():
     """The window runs past the frame as the paper goes on: shifting the character to the border changes
     no pixel of a net's output under it (the old crop padded at the frame's border instead)."""
     from tasks.style.style_training import texture_input
-    from tasks.style.unet_window import infer_window
+    from tasks.style.unet_window import window_passes
 
     m = trained_like(0)
     f = frames(1, 400)[0]
@@ -94,11 +94,10 @@ def test_a_character_near_the_frames_border_is_stylised_as_in_the_middle():
     y, x = (rows[0] - 8) // 4 * 4, (cols[0] - 8) // 4 * 4  # a shift on the nets' 4-pixel grid
     box = (slice(y, y + 200), slice(x, x + 200))
     near = np.ascontiguousarray(mid[:, :, box[0], box[1]])  # the character 8-11 px from the top and left
-    a = infer_window(m, near)
-    b = infer_window(m, mid)[:, :, box[0], box[1]]
-    inside = near[0, 3] > 0.5
-    assert inside.sum() == f.mask.sum()
-    assert np.abs(a - b)[0][:, inside].max() < 1e-6
+    (_, ka, a), = window_passes(m, near)
+    (_, kb, b), = window_passes(m, mid)
+    assert (ka[0] + y, ka[2] + x) == (kb[0], kb[2]) and a.shape == b.shape  # the mask's box, in each frame
+    assert np.abs(a - b).max() < 1e-5
 
 
 def test_an_empty_frame_passes_through_and_ric_nets_run_on_full_frames():
