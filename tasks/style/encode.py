@@ -70,7 +70,8 @@ def encode(ctx: TaskContext, params: EncodeParams, stylized: Path, frames: Path,
     import numpy as np
 
     from tasks.common.frames import read_color, read_index, resize_to_height, write_gif
-    from tasks.common.raster import composite_over_white, read_prepared, write_png
+    from tasks.common.raster import composite_over_white, read_prepared
+    from tasks.style.fast_png import write_fast_png
 
     doc = json.loads((Path(stylized) / "stylized.json").read_text(encoding="utf-8"))
     n, fps = int(doc["count"]), float(doc["fps"])
@@ -82,7 +83,7 @@ def encode(ctx: TaskContext, params: EncodeParams, stylized: Path, frames: Path,
     if params.png:
         (ctx.out / "png").mkdir()
         for i, f in enumerate(clip):
-            write_png(ctx.out / "png" / f"{i:04d}.png", f)
+            write_fast_png(ctx.out / "png" / f"{i:04d}.png", f)
         written.append("png/")
     if params.gif:
         write_gif(ctx.out / "animation.gif", clip, fps, params.gif_size)

@@ -63,16 +63,6 @@ def stylize_frames(tex, outl, frames: list, bf16: bool = False, batch: int = 2, 
     return list(o1), list(o2)
 
 
-def _write(path: Path, img) -> None:
-    """Write a BGR(A) uint8 frame as a PNG at zlib level 1: 3.5x faster than level 6 for ~20 % more bytes."""
-    import cv2
-
-    ok, buf = cv2.imencode(".png", img, [cv2.IMWRITE_PNG_COMPRESSION, 1])
-    if not ok:
-        raise OSError(f"cannot encode {path.name}")
-    path.write_bytes(buf.tobytes())
-
-
 def _single(outline: Path) -> bool:
     """Whether `outline` (a train_outline output) is a single network trained on F (source = "render")."""
     doc = Path(outline) / "train.json"
@@ -87,6 +77,7 @@ def stylize(ctx: TaskContext, params: StylizeParams, frames: Path, texture: Path
     import numpy as np
 
     from tasks.common.frames import read_frame, read_index, rest_points
+    from tasks.style.fast_png import write_fast_png
     from tasks.style.style_net import warn_bf16
     from tasks.style.temporal import stabilise
     from tasks.style.style_training import load_weights
@@ -120,7 +111,7 @@ def stylize(ctx: TaskContext, params: StylizeParams, frames: Path, texture: Path
             alpha = f.mask.astype(np.uint8) * 255
             if params.alpha_grow:
                 alpha = cv2.dilate(alpha, kernel)
-            _write(out / f"{i:04d}_texture.png", cv2.cvtColor(a, cv2.COLOR_RGB2BGR))
-            _write(out / f"{i:04d}_stylized.png", cv2.cvtColor(np.dstack([b, alpha]), cv2.COLOR_RGBA2BGRA))
+            write_fast_png(out / f"{i:04d}_texture.png", a)
+            write_fast_png(out / f"{i:04d}_stylized.png", np.dstack([b, alpha]))
     doc = {"count": count, "size": int(index["size"]), "fps": float(index["fps"])}
     (ctx.out / "stylized.json").write_text(json.dumps(doc, indent=2) + "\n")
