@@ -79,8 +79,8 @@ def stylize(ctx: TaskContext, params: StylizeParams, frames: Path, texture: Path
     from tasks.common.frames import read_frame, read_index, rest_points
     from tasks.style.fast_png import write_fast_png
     from tasks.style.style_net import warn_bf16
-    from tasks.style.temporal import stabilise
     from tasks.style.style_training import load_weights
+    from tasks.style.temporal import stabilise
 
     warn_bf16(ctx.warn, params.bf16)
 

@@ -143,3 +143,22 @@ def test_fine_tuning_starts_from_init(tmp_path: Path) -> None:
     assert all(torch.allclose(a[k].float(), b[k].float(), atol=1e-3) for k in a if a[k].is_floating_point()
                and "running" not in k)
     assert json.loads((tmp_path / "b" / "metrics.json").read_text())["init"] is True
+
+
+def test_weight_interpolation_moves_every_float_tensor_and_keeps_counters():
+    """Round 4's blend (tests/fixtures/contour_labels/interpolate.py): alpha 0 and 1 give the two ends."""
+    import torch
+
+    from tests.fixtures.contour_labels.interpolate import interpolate
+
+    def doc(v):
+        return {"format": "f", "config": {"a": 1},
+                "state_dict": {"w": torch.full((2, 2), v, dtype=torch.float16), "n": torch.tensor(int(v))}}
+
+    base, tuned = doc(1.0), doc(3.0)
+    for alpha, want in ((0.0, 1.0), (0.5, 2.0), (1.0, 3.0)):
+        got = interpolate(base, tuned, alpha)["state_dict"]
+        assert got["w"].dtype == torch.float16 and torch.all(got["w"] == want)
+        assert got["n"].item() == 1  # integer counters stay the base's
+    with pytest.raises(ValueError, match="one architecture"):
+        interpolate(base, {**tuned, "config": {"a": 2}}, 0.5)

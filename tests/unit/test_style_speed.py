@@ -16,7 +16,6 @@ from tasks.style.style_training import infer, prepare_for_inference
 from tasks.style.stylize import stylize_frames
 from tasks.style.train_texture import TrainTextureParams
 
-
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
