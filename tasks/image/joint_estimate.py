@@ -273,7 +273,6 @@ def estimate_joints(mask: np.ndarray) -> np.ndarray:
 
 def place_joints(sk: Skeleton, node: dict[str, int], tips: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Place all 16 joints from the skeleton nodes of the 5 extremities and their (x, y) `tips`."""
-    import numpy as np
 
     paths = Paths(sk, list(node.values()))
     head = node["neck"]

@@ -13,11 +13,12 @@ same sums:
   low-resolution map** (one per output phase: the 3x3 taps that land on the same low-resolution pixel
   are summed; the four phases in one conv), without the upsampled map, the concat, or 5/9 of their
   multiply-adds.
-The sums run in another order, so outputs differ from the reference graph's by ~3e-6 (one uint8
-level on ~3 pixels per million). RIC nets depend on the frame's centre and run on full frames through
-tasks.style.style_training.infer.
+The sums run in another order, so outputs differ from the reference graph's by ~3e-6 (one 8-bit
+level on at most ~4e-5 of the pixels). RIC nets depend on the frame's centre and run on full frames
+through tasks.style.style_training.infer.
 
-Shapes: x (B, C, H, W) float32 guidance as style_training.infer takes it → (B, 3, H, W) float32.
+Shapes: guidance x (B, C, H, W) float32 as style_training.infer takes it; window_passes yields
+(b, 3, h, w) float32 boxes of the output, stylize_window returns (B, H, W, 3) uint8 frames.
 """
 
 from __future__ import annotations
