@@ -115,8 +115,8 @@ def nearest_within(points: np.ndarray, queries: np.ndarray, tol: float) -> np.nd
     (Q,) int64. Equal distances go to the lower index.
 
     A grid of `tol`-sized cells over x, y (every point closer than `tol` lies in the query's cell or one of
-    its 8 neighbours), points sorted by cell: one pass over each query's 3x3 cells, ~15x faster than
-    building and querying a KD tree over the ~100 k surface points of a 640² frame."""
+    its 8 neighbours), points sorted by cell: one pass over each query's 3x3 cells, 2.2-2.4x faster than
+    building and querying scipy's cKDTree over the ~100 k surface points of a 640² frame."""
     import numpy as np
 
     points = np.ascontiguousarray(points, np.float64)
