@@ -6,9 +6,11 @@ same sums:
 - **zero-padded convs** (oneDNN pads inside the conv; replicate padding was a copy of every feature
   map, a quarter of the time). The window reaches the net's receptive radius beyond every pixel it
   keeps, so no padded value reaches a kept pixel and the padding mode cannot matter there.
-- **the window may run past the frame**, filled as the paper goes on (RGB edge-replicated, mask and
-  pos 0): a pixel near the frame's border is stylised as it would be in the middle of the canvas,
-  rather than through the border's padding.
+- **except at the frame's border**: a window that would run past the frame is cut at it and padded
+  there as the training graph pads a full frame (replicate before stride-1 convs, zeros before
+  stride-2 ones), so pixels near the border get exactly the training graph's sums too. Running the
+  window on past the frame instead (as if the paper went on) lowered the rest keyframes' SSIM
+  against the drawings by 0.002-0.007 in the regression suite: the nets were trained on that frame.
 - **nearest 2x upsampling + concat + 3x3 conv = a 3x3 conv of the skip plus four 2x2 convs of the
   low-resolution map** (one per output phase: the 3x3 taps that land on the same low-resolution pixel
   are summed; the four phases in one conv), without the upsampled map, the concat, or 5/9 of their
@@ -52,11 +54,14 @@ def phase_kernels(w):  # -> torch.Tensor (4 · C_out, C_in, 2, 2)
 
 
 class WindowUNet:
-    """The zero-padded, sub-pixel form of a fused, plain (ric = "none") style U-Net; call on (B, C, H, W)."""
+    """The sub-pixel form of a fused, plain (ric = "none") style U-Net; call on (B, C, H, W). With `replicate`
+    its stride-1 convs pad by replication (the training graph's padding, for windows cut at the frame's
+    border), else by zeros."""
 
-    def __init__(self, model):
+    def __init__(self, model, replicate: bool = False):
         from torch import nn
 
+        self.replicate = bool(replicate)
         cfg = model.config
         if cfg.get("ric", "none") != "none":
             raise ValueError("WindowUNet: RIC nets depend on the frame's centre; run them on full frames")
@@ -72,12 +77,20 @@ class WindowUNet:
         self.smooth = [_conv(s) for s in model.smooth]
         self.head = (model.head.weight.detach(), model.head.bias.detach())
 
-    @staticmethod
-    def conv(x, p, relu: bool | None = None):
+    def pad(self, x, k: int):
+        """x padded by `k` on every side by replication (replicate mode; else nothing: the conv pads zeros)."""
+        import torch.nn.functional as F
+
+        return F.pad(x, (k, k, k, k), mode="replicate") if self.replicate and k else x
+
+    def conv(self, x, p, relu: bool | None = None):
         import torch.nn.functional as F
 
         w, b, stride, r = p
-        y = F.conv2d(x, w.to(x.dtype), None if b is None else b.to(x.dtype), stride, w.shape[-1] // 2)
+        k = w.shape[-1] // 2
+        inner = k if stride > 1 or not self.replicate else 0  # stride-2 convs pad zeros in the training graph too
+        y = F.conv2d(self.pad(x, k) if stride == 1 else x, w.to(x.dtype), None if b is None else b.to(x.dtype),
+                     stride, inner)
         return F.relu_(y) if (r if relu is None else relu) else y
 
     def up(self, z, skip, spec):
@@ -86,8 +99,9 @@ class WindowUNet:
 
         phases, skip_conv = spec
         y = self.conv(skip, skip_conv, relu=False)
-        # one conv for the four phases: zero-padded by 1, a 2x2 kernel gives (h + 1, w + 1); phase (a, b) starts at (a, b)
-        p = F.conv2d(z, phases.to(z.dtype), None, 1, 1)
+        # one conv for the four phases: z padded by 1 (replicating z's border replicates the upsampled
+        # map's), a 2x2 kernel gives (h + 1, w + 1); phase (a, b) starts at (a, b)
+        p = F.conv2d(self.pad(z, 1), phases.to(z.dtype), None, 1, 0 if self.replicate else 1)
         h, w, c = z.shape[2], z.shape[3], y.shape[1]
         for k, (a, b) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
             y[:, :, a::2, b::2] += p[:, k * c:(k + 1) * c, a:a + h, b:b + w]
@@ -137,7 +151,7 @@ def window_passes(model, x: np.ndarray, batch: int = 2, bf16: bool = False, crop
     from tasks.common.torch_model import torch_threads
     from tasks.style.style_net import receptive_radius
 
-    net = WindowUNet(model)
+    nets = {}
     n, _, h, w = x.shape
     m, radius = getattr(model, "multiple", 4), receptive_radius(model.config)
     dev = next(model.parameters()).device
@@ -149,13 +163,17 @@ def window_passes(model, x: np.ndarray, batch: int = 2, bf16: bool = False, crop
             rows, cols = np.flatnonzero(on.any(1)), np.flatnonzero(on.any(0))
             if not len(rows):
                 continue
-            # the kept box, and the window around it on the net's 4-pixel grid (it may run past the frame)
+            # the kept box, and the window around it on the net's 4-pixel grid, cut at the frame's border
             ky0, ky1 = max(rows[0] - crop, 0), min(rows[-1] + 1 + crop, h)
             kx0, kx1 = max(cols[0] - crop, 0), min(cols[-1] + 1 + crop, w)
-            y0, x0 = (ky0 - radius) // m * m, (kx0 - radius) // m * m
-            y1, x1 = y0 - (y0 - ky1 - radius) // m * m, x0 - (x0 - kx1 - radius) // m * m
+            y0, x0 = max((ky0 - radius) // m * m, 0), max((kx0 - radius) // m * m, 0)
+            y1, x1 = min(ky1 + radius, h), min(kx1 + radius, w)
+            cut = y0 == 0 or x0 == 0 or y1 == h or x1 == w
+            y1, x1 = y0 - (y0 - y1) // m * m, x0 - (x0 - x1) // m * m  # past the frame: as the training graph pads
+            if cut not in nets:
+                nets[cut] = WindowUNet(model, replicate=cut)
             t = torch.from_numpy(window_input(xb, y0, y1, x0, x1)).to(dev)
-            y = net(t.contiguous(memory_format=torch.channels_last))[:, :, ky0 - y0:ky1 - y0, kx0 - x0:kx1 - x0]
+            y = nets[cut](t.contiguous(memory_format=torch.channels_last))[:, :, ky0 - y0:ky1 - y0, kx0 - x0:kx1 - x0]
             yield i, (ky0, ky1, kx0, kx1), y.float().cpu().numpy()
 
 

@@ -80,23 +80,22 @@ def test_the_lean_window_graph_computes_the_reference_nets_sums(cfg):
     assert (ref - got).abs().max().item() > 1e-3  # and it does differ where the padding reaches
 
 
-def test_a_character_near_the_frames_border_is_stylised_as_in_the_middle():
-    """The window runs past the frame as the paper goes on: shifting the character to the border changes
-    no pixel of a net's output under it (the old crop padded at the frame's border instead)."""
+@pytest.mark.parametrize("cfg", [{}, dict(blocks=5, k_outer=7, smoothers=2, residual=False, widths=(8, 16, 32, 24, 32, 16))])
+def test_a_window_cut_at_the_frames_border_pads_as_the_training_graph(cfg):
+    """A character 8-11 px from the frame's top and left: the window is cut there and padded by replication,
+    as the training graph pads a full frame, so the kept box gets the full frame's sums."""
     from tasks.style.style_training import texture_input
     from tasks.style.unet_window import window_passes
 
-    m = trained_like(0)
+    m = trained_like(0, **cfg)
     f = frames(1, 400)[0]
-    mid = texture_input(f.color, f.mask, f.pos)[None]
     rows, cols = np.nonzero(f.mask)
-    y, x = (rows[0] - 8) // 4 * 4, (cols[0] - 8) // 4 * 4  # a shift on the nets' 4-pixel grid
-    box = (slice(y, y + 200), slice(x, x + 200))
-    near = np.ascontiguousarray(mid[:, :, box[0], box[1]])  # the character 8-11 px from the top and left
-    (_, ka, a), = window_passes(m, near)
-    (_, kb, b), = window_passes(m, mid)
-    assert (ka[0] + y, ka[2] + x) == (kb[0], kb[2]) and a.shape == b.shape  # the mask's box, in each frame
-    assert np.abs(a - b).max() < 1e-5
+    box = (slice(rows[0] - 9, rows[0] - 9 + 200), slice(cols[0] - 10, cols[0] - 10 + 200))
+    near = texture_input(f.color, f.mask, f.pos)[None][:, :, box[0], box[1]]
+    (_, (y0, y1, x0, x1), got), = window_passes(m, np.ascontiguousarray(near))
+    assert (y0, x0) == (9, 10)
+    full = infer(m, near)[:, :, y0:y1, x0:x1]
+    assert np.abs(got - full).max() < 2e-5
 
 
 def test_an_empty_frame_passes_through_and_ric_nets_run_on_full_frames():
