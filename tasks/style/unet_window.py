@@ -142,9 +142,11 @@ def window_input(xb: np.ndarray, y0: int, y1: int, x0: int, x1: int) -> np.ndarr
 
 
 def window_passes(model, x: np.ndarray, batch: int = 2, bf16: bool = False, crop: int = 0):
-    """Run a fused plain U-Net on the box of the masks (channel 3) of each `batch` frames of (B, C, H, W)
-    float32 `x`, grown by `crop` pixels and clipped to the frame; yields (i, (y0, y1, x0, x1), y) with y the
-    (b, 3, y1 - y0, x1 - x0) float32 output on that box of frames i:i+b (batches without mask are skipped)."""
+    """Run a fused plain U-Net on a window around the box of the masks (channel 3) of each `batch` frames of
+    (B, C, H, W) float32 `x`; yields (i, (y0, y1, x0, x1), y) with y the (b, 3, y1 - y0, x1 - x0) float32
+    output on the window's part inside the frame, for frames i:i+b (batches without mask are skipped).
+    On the box grown by `crop` pixels the output is the full frame's; from there to the window's edge (the
+    net's receptive radius) the padding reaches in, as it did when the old crop ran the training graph."""
     import numpy as np
     import torch
 
@@ -169,18 +171,18 @@ def window_passes(model, x: np.ndarray, batch: int = 2, bf16: bool = False, crop
             y0, x0 = max((ky0 - radius) // m * m, 0), max((kx0 - radius) // m * m, 0)
             y1, x1 = min(ky1 + radius, h), min(kx1 + radius, w)
             cut = y0 == 0 or x0 == 0 or y1 == h or x1 == w
-            y1, x1 = y0 - (y0 - y1) // m * m, x0 - (x0 - x1) // m * m  # past the frame: as the training graph pads
             if cut not in nets:
                 nets[cut] = WindowUNet(model, replicate=cut)
-            t = torch.from_numpy(window_input(xb, y0, y1, x0, x1)).to(dev)
-            y = nets[cut](t.contiguous(memory_format=torch.channels_last))[:, :, ky0 - y0:ky1 - y0, kx0 - x0:kx1 - x0]
-            yield i, (ky0, ky1, kx0, kx1), y.float().cpu().numpy()
+            # on the grid, past the frame if need be, filled there as the training graph pads
+            t = torch.from_numpy(window_input(xb, y0, y0 - (y0 - y1) // m * m, x0, x0 - (x0 - x1) // m * m)).to(dev)
+            y = nets[cut](t.contiguous(memory_format=torch.channels_last))[:, :, :y1 - y0, :x1 - x0]
+            yield i, (y0, y1, x0, x1), y.float().cpu().numpy()
 
 
 def stylize_window(model, x: np.ndarray, base: np.ndarray, batch: int = 2, bf16: bool = False,
                    crop: int = 0) -> np.ndarray:
     """Return (B, H, W, 3) uint8: `base` (B, H, W, 3) uint8, the RGB of guidance `x` (B, C, H, W), with the
-    net's output on each batch's kept box (window_passes). RIC nets run on full frames (style_training.infer)."""
+    net's output on each batch's window (window_passes). RIC nets run on full frames (style_training.infer)."""
     from tasks.style.style_training import infer, to_uint8
 
     if model.config.get("ric", "none") != "none":

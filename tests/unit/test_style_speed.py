@@ -93,9 +93,9 @@ def test_a_window_cut_at_the_frames_border_pads_as_the_training_graph(cfg):
     box = (slice(rows[0] - 9, rows[0] - 9 + 200), slice(cols[0] - 10, cols[0] - 10 + 200))
     near = texture_input(f.color, f.mask, f.pos)[None][:, :, box[0], box[1]]
     (_, (y0, y1, x0, x1), got), = window_passes(m, np.ascontiguousarray(near))
-    assert (y0, x0) == (9, 10)
-    full = infer(m, near)[:, :, y0:y1, x0:x1]
-    assert np.abs(got - full).max() < 2e-5
+    assert (y0, x0) == (0, 0)  # cut at the frame's top and left
+    kept = (slice(9, 9 + rows[-1] - rows[0] + 1), slice(10, 10 + cols[-1] - cols[0] + 1))  # the mask's box
+    assert np.abs(got[0][:, kept[0], kept[1]] - infer(m, near)[0][:, kept[0], kept[1]]).max() < 2e-5
 
 
 def test_an_empty_frame_passes_through_and_ric_nets_run_on_full_frames():
