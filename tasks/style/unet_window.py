@@ -1,4 +1,4 @@
-"""Run a trained style U-Net on the character's window of each frame, 2.4x faster than the reference graph.
+"""Run a trained style U-Net on the character's window of each frame, 1.9-2.4x faster than the training graph.
 
 tasks.style.style_net's graph (replicate padding before every stride-1 conv, nearest upsampling,
 concat) is what training runs; here the same fused weights run as a leaner graph that computes the
@@ -8,9 +8,9 @@ same sums:
   keeps, so no padded value reaches a kept pixel and the padding mode cannot matter there.
 - **except at the frame's border**: a window that would run past the frame is cut at it and padded
   there as the training graph pads a full frame (replicate before stride-1 convs, zeros before
-  stride-2 ones), so pixels near the border get exactly the training graph's sums too. Running the
-  window on past the frame instead (as if the paper went on) lowered the rest keyframes' SSIM
-  against the drawings by 0.002-0.007 in the regression suite: the nets were trained on that frame.
+  stride-2 ones), so pixels near the border get exactly the training graph's sums too (running the
+  window on past the frame instead, as if the paper went on, changed char2's rest frame, which
+  touches the border, by 0.01 dB in the regression suite).
 - **nearest 2x upsampling + concat + 3x3 conv = a 3x3 conv of the skip plus four 2x2 convs of the
   low-resolution map** (one per output phase: the 3x3 taps that land on the same low-resolution pixel
   are summed; the four phases in one conv), without the upsampled map, the concat, or 5/9 of their
@@ -20,7 +20,7 @@ level on at most ~4e-5 of the pixels). RIC nets depend on the frame's centre and
 through tasks.style.style_training.infer.
 
 Shapes: guidance x (B, C, H, W) float32 as style_training.infer takes it; window_passes yields
-(b, 3, h, w) float32 boxes of the output, stylize_window returns (B, H, W, 3) uint8 frames.
+(b, 3, h, w) float32 windows of the output, stylize_window returns (B, H, W, 3) uint8 frames.
 """
 
 from __future__ import annotations
