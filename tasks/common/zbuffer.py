@@ -10,10 +10,11 @@ loads in ~0.5 s, so not at import) and cached on disk.
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
+
+from tasks.common.jit import compiled
 
 if TYPE_CHECKING:
     import numpy as np
@@ -30,14 +31,6 @@ class RawFrame:
     pos: np.ndarray
     distance: np.ndarray
     rest_z: np.ndarray
-
-
-@functools.cache
-def _compiled(name: str):
-    """The numba-compiled (cached on disk) version of this module's loop `name`."""
-    import numba
-
-    return numba.njit(cache=True, nogil=True)(globals()[name])
 
 
 def _zbuffer(u, v, d, faces, size, near, far, fid, dist, b0, b1):
@@ -107,7 +100,7 @@ def rasterize(screen: np.ndarray, faces: np.ndarray, size: int, near: float = 0.
     barycentric weights of the face's first two corners (S, S, 2) float64."""
     import numpy as np
 
-    zbuffer = _compiled("_zbuffer")
+    zbuffer = compiled(_zbuffer)
     s = np.ascontiguousarray(screen, np.float64)
     fid = np.full((size, size), -1, np.int32)
     dist = np.full((size, size), np.inf)
@@ -121,7 +114,7 @@ def interpolate(fid: np.ndarray, bary: np.ndarray, faces: np.ndarray, attrs: np.
     """Interpolate (V, K) vertex attributes at each covered pixel of a rasterize() result; (S, S, K) float32, 0 elsewhere."""
     import numpy as np
 
-    gather = _compiled("_gather")
+    gather = compiled(_gather)
     out = np.zeros(fid.shape + (attrs.shape[1],), np.float32)
     gather(fid, np.ascontiguousarray(bary[..., 0]), np.ascontiguousarray(bary[..., 1]),
            np.ascontiguousarray(faces, np.int64), np.ascontiguousarray(attrs, np.float64), out)

@@ -17,10 +17,11 @@ neighbours also found a match: scattered matches blend faintly, whole regions fu
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
+
+from tasks.common.jit import compiled
 
 if TYPE_CHECKING:
     import numpy as np
@@ -130,16 +131,8 @@ def nearest_within(points: np.ndarray, queries: np.ndarray, tol: float) -> np.nd
     key = cells[:, 1] * nx + cells[:, 0]
     order = np.argsort(key, kind="stable")
     start = np.searchsorted(key[order], np.arange(nx * ny + 1))
-    _compiled(_nearest)(points[order], queries, float(tol), lo[0], lo[1], nx, ny, order, start, out)
+    compiled(_nearest)(points[order], queries, float(tol), lo[0], lo[1], nx, ny, order, start, out)
     return out
-
-
-@functools.cache
-def _compiled(fn):
-    """The numba-compiled (cached on disk) version of a loop of this module."""
-    import numba
-
-    return numba.njit(cache=True, nogil=True)(fn)
 
 
 def _nearest(points, queries, tol, x0, y0, nx, ny, order, start, out):

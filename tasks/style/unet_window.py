@@ -147,11 +147,11 @@ def window_passes(model, x: np.ndarray, batch: int = 2, bf16: bool = False, crop
     output on the window's part inside the frame, for frames i:i+b (batches without mask are skipped).
     On the box grown by `crop` pixels the output is the full frame's; from there to the window's edge (the
     net's receptive radius) the padding reaches in, as it did when the old crop ran the training graph."""
-    import numpy as np
     import torch
 
     from tasks.common.torch_model import torch_threads
     from tasks.style.style_net import receptive_radius
+    from tasks.style.style_training import _window
 
     nets = {}
     n, _, h, w = x.shape
@@ -161,15 +161,10 @@ def window_passes(model, x: np.ndarray, batch: int = 2, bf16: bool = False, crop
     with torch.inference_mode(), torch.autocast(device_type=dev.type, dtype=torch.bfloat16, enabled=bf16):
         for i in range(0, n, max(1, batch)):
             xb = x[i:i + batch]
-            on = (xb[:, 3] > 0.5).any(0)
-            rows, cols = np.flatnonzero(on.any(1)), np.flatnonzero(on.any(0))
-            if not len(rows):
+            # the masks' box grown by the net's reach, starting on its 4-pixel grid, cut at the frame's border
+            y0, y1, x0, x1 = _window(xb[:, 3] > 0.5, radius + crop, m)
+            if y1 <= y0:
                 continue
-            # the kept box, and the window around it on the net's 4-pixel grid, cut at the frame's border
-            ky0, ky1 = max(rows[0] - crop, 0), min(rows[-1] + 1 + crop, h)
-            kx0, kx1 = max(cols[0] - crop, 0), min(cols[-1] + 1 + crop, w)
-            y0, x0 = max((ky0 - radius) // m * m, 0), max((kx0 - radius) // m * m, 0)
-            y1, x1 = min(ky1 + radius, h), min(kx1 + radius, w)
             cut = y0 == 0 or x0 == 0 or y1 == h or x1 == w
             if cut not in nets:
                 nets[cut] = WindowUNet(model, replicate=cut)

@@ -108,6 +108,19 @@ def test_an_empty_frame_passes_through_and_ric_nets_run_on_full_frames():
     assert np.array_equal(infer(ric, x, crop=0), infer(ric, x))
 
 
+def test_stylize_window_passes_empty_frames_through_and_runs_ric_nets_on_full_frames():
+    from tasks.style.style_training import to_uint8
+    from tasks.style.unet_window import stylize_window
+
+    x = np.zeros((1, 6, 64, 64), np.float32)
+    x[0, :3] = 0.25
+    base = np.full((1, 64, 64, 3), 7, np.uint8)
+    assert np.array_equal(stylize_window(trained_like(0), x, base), base)  # no mask: nothing is run
+    ric = trained_like(0, ric="inner")
+    x[0, 3, 20:40, 20:40] = 1
+    assert np.array_equal(stylize_window(ric, x, base), to_uint8(infer(ric, x)))
+
+
 def test_bf16_on_a_cpu_without_native_bf16_warns(monkeypatch):
     import tasks.style.style_net as sn
 
