@@ -52,7 +52,8 @@ class Row:
     tolerance: float
     old: float | None
     new: float | None
-    verdict: str  # ok | better | WORSE | new | missing
+    verdict: str  # ok | better | WORSE | FLOOR | new | missing
+    floor: float | None = None  # the absolute limit a user would notice (worse than it fails, whatever the baseline)
     code: str | None = None
     code_changed: bool = False
     node: str | None = None  # the judged stage's node id
@@ -62,7 +63,7 @@ class Row:
 
     @property
     def failed(self) -> bool:
-        return self.verdict in ("WORSE", "missing")
+        return self.verdict in ("WORSE", "FLOOR", "missing")
 
 
 @dataclass
@@ -97,10 +98,12 @@ def _num(v: Any) -> float | None:
     return None
 
 
-def judge(old: float | None, new: float | None, better: str, tolerance: float) -> str:
-    """ok | better | WORSE | new | missing, for one metric."""
+def judge(old: float | None, new: float | None, better: str, tolerance: float, floor: float | None = None) -> str:
+    """ok | better | WORSE | FLOOR | new | missing, for one metric; FLOOR: past its absolute `floor`."""
     if new is None:
         return "missing"
+    if floor is not None and better != "equal" and (math.isnan(new) or (new < floor if better == "higher" else new > floor)):
+        return "FLOOR"
     if old is None:
         return "new"
     if math.isnan(new) or math.isnan(old):
@@ -204,10 +207,11 @@ def compare(metrics: dict[str, dict[str, Any]], baseline: dict[str, Any], select
         new = m["value"] if m else None
         if b and b.get("value") is None:
             old = None
-        verdict = judge(old, new, better, tol)
+        floor = _num(b.get("floor")) if b else None
+        verdict = judge(old, new, better, tol, floor)
         if b is None and new is None:
             verdict = "missing"
-        rows.append(Row(mid, src["stage"], src["target"], src["metric"], better, tol, old, new, verdict,
+        rows.append(Row(mid, src["stage"], src["target"], src["metric"], better, tol, old, new, verdict, floor,
                         code=m["code"] if m else None, code_changed=bool(m and b and b.get("code") != m["code"]),
                         node=(m or {}).get("stage_node"), check_node=(m or b).get("node")))
     return rows
@@ -235,18 +239,24 @@ def _fmt(v: float | None) -> str:
 def table(rows: list[Row], only_notable: bool = False) -> str:
     """The per-check table: stage, target, metric, old, new, verdict."""
     w = max([len(r.target) for r in rows] + [6])
-    lines = [f"{'stage':<22}{'target':<{w + 2}}{'metric':<20}{'old':>10}{'new':>10}  {'better':<7}{'tol':>7}  verdict"]
+    lines = [f"{'stage':<22}{'target':<{w + 2}}{'metric':<20}{'old':>10}{'new':>10}  {'better':<7}{'tol':>7}"
+             f"{'floor':>8}  verdict"]
     for r in rows:
         if only_notable and r.verdict == "ok":
             continue
         note = " (stage code changed)" if r.code_changed else ""
         lines.append(f"{r.stage:<22}{r.target:<{w + 2}}{r.metric:<20}{_fmt(r.old):>10}{_fmt(r.new):>10}  "
-                     f"{r.better:<7}{r.tolerance:>7.3g}  {r.verdict}{note}")
+                     f"{r.better:<7}{r.tolerance:>7.3g}{_fmt(r.floor) if r.floor is not None else '':>8}  "
+                     f"{r.verdict}{note}")
     return "\n".join(lines)
 
 
 def failure_line(r: Row) -> str:
     how = {"higher": "higher is better", "lower": "lower is better", "equal": "must stay equal"}[r.better]
+    if r.verdict == "FLOOR":
+        side = "below" if r.better == "higher" else "above"
+        return (f"REGRESSION {r.stage} {r.target} {r.metric}: {_fmt(r.new)} is {side} its floor {_fmt(r.floor)} "
+                f"({how}; baseline {_fmt(r.old)}); look at {r.artifact}")
     if r.verdict == "missing":
         return (f"REGRESSION {r.stage} {r.target} {r.metric}: {_fmt(r.old)} -> not produced "
                 f"(its task failed or the check is gone); look at {r.artifact or 'the failed task log'}")
@@ -338,6 +348,11 @@ def summary(res: Result, only_notable: bool = False) -> str:
     return "\n".join(out)
 
 
+# What `accept` keeps of an old entry: the measured tolerance and its record (tests/regress/spread.py),
+# and the hand-set floor. A new value from one run does not re-measure how far the metric may move.
+_HAND_SET = ("tolerance", "resolution", "spread", "floor", "floor_why")
+
+
 def accept(res: Result, baseline_path: Path = BASELINE) -> dict[str, Any]:
     """Rewrite the baseline from this run (keeping hand-edited tolerances); return the new document."""
     old = json.loads(baseline_path.read_text()) if baseline_path.exists() else {}
@@ -348,12 +363,14 @@ def accept(res: Result, baseline_path: Path = BASELINE) -> dict[str, Any]:
     for r in res.rows:
         if r.new is None:
             continue
-        tol = om.get(r.id, {}).get("tolerance", r.tolerance)
+        kept = {k: v for k, v in om.get(r.id, {}).items() if k in _HAND_SET}
+        kept.setdefault("tolerance", r.tolerance)
         metrics[r.id] = {"stage": r.stage, "target": r.target, "metric": r.metric, "value": r.new,
-                         "tolerance": tol, "better": r.better, "code": r.code, "node": r.check_node}
+                         "better": r.better, "code": r.code, "node": r.check_node, **kept}
     doc = {"about": "tests/regress/harness.py baseline; rewrite with `make regress-update`",
            "job": os.path.relpath(res.report["job"], ROOT), "updated": time.strftime("%Y-%m-%d"),
            "metrics": dict(sorted(metrics.items())),
+           **({"spread": old["spread"]} if "spread" in old else {}),
            "digests": dict(sorted({**(old.get("digests", {}) if partial else {}), **res.digests}.items()))}
     _atomic_write(baseline_path, json.dumps(doc, indent=1, sort_keys=True) + "\n")
     return doc

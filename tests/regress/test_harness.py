@@ -150,3 +150,61 @@ def test_a_run_of_some_targets_judges_and_accepts_only_those(fx: Fixture):
     assert {r.target for r in res.rows} == {"a"} and res.ok
     doc = harness.accept(res, fx.baseline)
     assert doc["metrics"]["rx_stage/a/score"]["value"] == 1.5 and doc["metrics"]["rx_stage/b/score"]["value"] == 1.0
+
+
+def test_a_floor_fails_past_it_whatever_the_tolerance():
+    assert harness.judge(26.0, 20.0, "higher", 10.0, floor=21.0) == "FLOOR"  # inside the tolerance, below the floor
+    assert harness.judge(26.0, 21.5, "higher", 10.0, floor=21.0) == "ok"
+    assert harness.judge(10.0, 31.0, "lower", 30.0, floor=30.0) == "FLOOR"
+    assert harness.judge(10.0, 29.0, "lower", 30.0, floor=30.0) == "ok"
+    assert harness.judge(1.0, float("nan"), "higher", 0.1, floor=0.0) == "FLOOR"
+
+
+def test_a_floor_in_the_baseline_fails_the_run_and_says_so(fx: Fixture):
+    fx.accepted()
+    doc = json.loads(fx.baseline.read_text())
+    doc["metrics"]["rx_stage/a/score"].update(tolerance=5.0, floor=0.8)
+    fx.baseline.write_text(json.dumps(doc))
+    res = fx.run({"rx_stage": {"shift": -0.5}})
+    bad = [r for r in res.rows if r.failed]
+    assert not res.ok and [(r.id, r.verdict) for r in bad] == [("rx_stage/a/score", "FLOOR"),
+                                                                ("rx_stage/b/score", "WORSE")]  # b: no floor
+    assert harness.failure_line(bad[0]).startswith("REGRESSION rx_stage a score: 0.5 is below its floor 0.8")
+
+
+def test_accept_keeps_measured_tolerances_and_floors(fx: Fixture):
+    fx.accepted()
+    doc = json.loads(fx.baseline.read_text())
+    doc["metrics"]["rx_stage/a/score"].update(tolerance=0.3, floor=0.2, spread={"n": 5, "std": 0.05})
+    doc["spread"] = {"command": "python -m tests.regress.spread run"}
+    fx.baseline.write_text(json.dumps(doc))
+    new = harness.accept(fx.run({"rx_stage": {"shift": 0.05}}), fx.baseline)
+    m = new["metrics"]["rx_stage/a/score"]
+    assert m["value"] == 1.05 and m["tolerance"] == 0.3 and m["floor"] == 0.2 and m["spread"]["n"] == 5
+    assert new["spread"] == doc["spread"] and "floor" not in new["metrics"]["rx_stage/b/score"]
+
+
+def test_spread_tolerance_is_the_larger_of_three_sigma_range_and_resolution():
+    from tests.regress import spread
+
+    s = spread.spread([1.0, 2.0, 3.0], 0.1)
+    assert s["mean"] == 2.0 and s["range"] == 2.0 and abs(s["std"] - 1.0) < 1e-12 and s["tolerance"] == 3.0
+    tight = spread.spread([1.0, 1.0, 1.3], 0.1)  # 3 sigma (0.52) beats the range (0.3)
+    assert abs(tight["tolerance"] - 3 * tight["std"]) < 1e-12 and tight["tolerance"] > 0.5
+    wide = spread.spread([0.0] * 9 + [1.0], 0.1)  # one outlier: the range (1.0) beats 3 sigma (0.95)
+    assert wide["tolerance"] == 1.0
+    assert spread.spread([5.0, 5.0], 0.5) == {"n": 2, "mean": 5.0, "std": 0.0, "min": 5.0, "max": 5.0, "range": 0.0,
+                                               "tolerance": 0.5}
+    names = [v.name for v in spread.variants([0, 1], ["AVX2"], [2])]
+    assert names == ["default-t1-s0", "default-t1-s1", "avx2-t1-s0", "default-t2-s0"]
+
+
+def test_a_floor_sits_halfway_to_the_untrained_build_and_only_where_that_is_worse():
+    from tests.regress.spread import floor
+
+    row = {"id": "stylize/c/rest_psnr", "better": "higher", "min": 24.0, "max": 26.0, "resolution": 0.5}
+    assert floor(row, 16.0) == 20.0 and floor(row, 25.0) is None and floor(row, None) is None
+    assert floor(row, 22.9) == 23.45 and floor(row, 23.0) is None  # apart by more than twice the resolution only
+    clip = {"id": "stylize/c/m/orbit/flicker", "better": "lower", "min": 5.0, "max": 9.0, "resolution": 1.0}
+    assert floor(clip, 21.0) == 15.0 and floor(clip, 3.0) is None and floor(clip, 10.5) is None
+    assert floor({**row, "id": "prepare/c/mask_iou"}, 0.1) is None  # not a metric users see
