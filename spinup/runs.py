@@ -107,14 +107,45 @@ def _diff(node: Node, now: Outcome, old: dict[str, Any] | None, done: dict[str, 
         a, b = old.get("inputs", {}).get(name), now.inputs.get(name)
         if a != b:
             reasons.append(f"input {name} changed {str(a)[:8]} -> {str(b)[:8]}")
-    from spinup.task import code_version, get_task, library_versions
+    from spinup.task import code_units, code_version, get_task, library_versions
 
     tdef = get_task(node.task)
-    if old.get("code_version") != code_version(tdef):
-        reasons.append("code changed")
-    if old.get("libs") != library_versions(tdef):
-        reasons.append(f"library versions changed {old.get('libs')} -> {library_versions(tdef)}")
+    version = code_version(tdef)
+    if old.get("code_version") != version:
+        reasons.append(code_change(old.get("code_version"), old.get("code_units"), version, code_units(tdef)))
+    reasons.extend(library_change(old.get("libs") or {}, library_versions(tdef)))
     return "; ".join(reasons) or "key schema changed"
+
+
+def library_change(was: dict[str, str], now: dict[str, str]) -> list[str]:
+    """Say which library versions in the key differ ("library numpy changed 1.26.4 -> 2.0.0")."""
+    out = [f"library {lib} changed {was[lib]} -> {now[lib]}" for lib in sorted(set(was) & set(now))
+           if was[lib] != now[lib]]
+    if set(now) - set(was):
+        out.append("libraries added to the key: " + ", ".join(f"{k} {now[k]}" for k in sorted(set(now) - set(was))))
+    if set(was) - set(now):
+        out.append("libraries no longer in the key: " + ", ".join(sorted(set(was) - set(now))))
+    return out
+
+
+def code_change(old_version: str | None, old_units: dict[str, str] | None, version: str, units: dict[str, str],
+                most: int = 6) -> str:
+    """Say which definitions changed between two code versions ("code: tasks/x.py:f changed; ...")."""
+    if (old_version or "").startswith("v:") or version.startswith("v:"):
+        return f"code: version {old_version} -> {version}"
+    if not old_units:
+        return "code changed (the stored result predates per-definition digests: cannot name the definition)"
+    gone = {k: d for k, d in old_units.items() if k not in units}
+    new = {k: d for k, d in units.items() if k not in old_units}
+    moved = {k: next(g for g, d in gone.items() if d == new[k]) for k in new if new[k] in gone.values()}
+    lines = [f"{k} changed" for k in sorted(set(units) & set(old_units)) if units[k] != old_units[k]]
+    lines += [f"{src} moved to {k}" for k, src in sorted(moved.items())]
+    lines += [f"{k} added" for k in sorted(new) if k not in moved]
+    lines += [f"{k} removed" for k in sorted(gone) if k not in moved.values()]
+    if not lines:
+        return "code changed (no definition differs by name: the Python version or the fingerprint changed)"
+    more = f"; and {len(lines) - most} more" if len(lines) > most else ""
+    return "code: " + "; ".join(lines[:most]) + more
 
 
 def explain(loaded: Loaded, store: Store) -> list[tuple[Node, str, str]]:

@@ -15,7 +15,7 @@ from typing import Any, Callable
 
 from spinup.graph import Node, Source
 from spinup.keys import task_key
-from spinup.task import code_version, get_task, library_versions
+from spinup.task import code_units, code_version, get_task, library_versions
 from store import Store
 
 Event = dict[str, Any]
@@ -81,7 +81,7 @@ class Planner:
                 inputs[name] = {"kind": "tree", "entries": done[inp.id].outputs["entries"]}  # type: ignore[index]
         return {"store": str(self.store.root), "key": key, "task": node.task, "module": tdef.module,
                 "target": node.target, "params": params, "inputs": inputs, "input_digests": digests,
-                "code_version": code_version(tdef), "libs": library_versions(tdef)}
+                "code_version": code_version(tdef), "code_units": code_units(tdef), "libs": library_versions(tdef)}
 
     def probe(self, nodes: list[Node]) -> dict[str, Outcome]:
         """Return each node's state without running anything: cached, or pending with its key if known."""

@@ -16,7 +16,6 @@ The task writes only into ``ctx.out``. Heavy libraries are imported inside the f
 from __future__ import annotations
 
 import inspect
-import re
 import sys
 import time
 from dataclasses import dataclass, field
@@ -32,9 +31,9 @@ T = TypeVar("T")
 REGISTRY: dict[str, "TaskDef"] = {}
 # Task name -> module that defines it, as workflows hand it over (`register_catalog`); imported on first use.
 CATALOG: dict[str, str] = {}
-# Project packages whose source counts toward a task's code version when a task imports them.
+# Project packages whose definitions count toward a task's code version when its code can reach them
+# (spinup/fingerprint.py); the task's own module always counts.
 _HASHED_PACKAGES = ("tasks",)
-_IMPORT_RE = re.compile(r"^\s*(?:from\s+(\.+\w*|tasks(?:\.\w+)*)\s+import\s+([\w, ()]+)|import\s+(tasks\.\w+))", re.M)
 
 
 class Params(BaseModel):
@@ -74,8 +73,9 @@ def task(
 ) -> Callable[[Callable[..., None]], Callable[..., None]]:
     """Register a function as a task.
 
-    `version` pins the code version instead of hashing the source; `libraries` names the
-    distributions (e.g. "opencv-contrib-python-headless") whose installed versions join the key.
+    `version` pins the code version instead of fingerprinting the code (bump it to re-run the task);
+    `libraries` names distributions (e.g. "scipy") whose installed versions join the key, beside
+    KEY_LIBRARIES.
     """
 
     def wrap(fn: Callable[..., None]) -> Callable[..., None]:
@@ -111,65 +111,18 @@ def get_task(name: str) -> TaskDef:
     return REGISTRY[name]
 
 
-def _module_file(modname: str) -> Path | None:
-    """Return the source file of module `modname` without importing it (None if it is no module)."""
-    mod = sys.modules.get(modname)
-    if mod is not None:
-        f = getattr(mod, "__file__", None)
-        return Path(f) if f else None
-    top, *rest = modname.split(".")
-    pkg = sys.modules.get(top) or __import__(top)
-    base = Path(pkg.__file__).parent.joinpath(*rest)
-    for cand in (base.with_suffix(".py"), base / "__init__.py"):
-        if cand.is_file():
-            return cand
-    return None
-
-
-def _resolve(base: str, rel: str, names: str) -> list[str]:
-    """Turn one import statement of module `base` into absolute module names it may load."""
-    if rel.startswith("."):
-        dots = len(rel) - len(rel.lstrip("."))
-        parent = base.rsplit(".", dots)[0]
-        tail = rel.lstrip(".")
-        root = f"{parent}.{tail}" if tail else parent
-    else:
-        root = rel
-    found = [root]
-    for n in re.split(r"[,\s()]+", names):
-        if n and n != "as":
-            found.append(f"{root}.{n}")
-    return found
-
-
-def source_closure(modname: str) -> dict[str, str]:
-    """Return {module: source} for `modname` and every ``tasks`` module it imports, transitively."""
-    seen: dict[str, str] = {}
-    todo = [modname]
-    while todo:
-        m = todo.pop()
-        if m in seen or (m != modname and not m.startswith(_HASHED_PACKAGES)):
-            continue
-        path = _module_file(m)
-        if path is None or not path.suffix == ".py":
-            continue
-        src = path.read_text(encoding="utf-8")
-        seen[m] = src
-        for rel, names, plain in _IMPORT_RE.findall(src):
-            todo.extend([plain] if plain else _resolve(m, rel, names))
-    return seen
-
-
-_VERSION_CACHE: dict[str, str] = {}
+_VERSION_CACHE: dict[str, Any] = {}  # task name -> its Fingerprint (spinup.fingerprint), once per process
 _LIB_CACHE: dict[str, str] = {}
+# Distributions that compute results in most tasks: their versions join every key, with Python's minor version.
+KEY_LIBRARIES = ("torch", "numpy", "bpy", "libigl", "pymeshlab", "opencv-contrib-python-headless", "scikit-image")
 
 
 def library_versions(tdef: TaskDef) -> dict[str, str]:
-    """Return {distribution: installed version} for the libraries the task declared."""
+    """Return {"python": minor version, distribution: installed version} for KEY_LIBRARIES and the task's own."""
     from importlib import metadata
 
-    out = {}
-    for lib in tdef.libraries:
+    out = {"python": f"{sys.version_info[0]}.{sys.version_info[1]}"}
+    for lib in (*KEY_LIBRARIES, *tdef.libraries):
         if lib not in _LIB_CACHE:
             try:
                 _LIB_CACHE[lib] = metadata.version(lib)
@@ -179,19 +132,25 @@ def library_versions(tdef: TaskDef) -> dict[str, str]:
     return out
 
 
+def task_fingerprint(tdef: TaskDef):  # -> spinup.fingerprint.Fingerprint
+    """Return the fingerprint of the code the task can run (cached per process)."""
+    if tdef.name not in _VERSION_CACHE:
+        from spinup.fingerprint import fingerprint
+
+        _VERSION_CACHE[tdef.name] = fingerprint(tdef.module, tdef.fn.__name__, _HASHED_PACKAGES)
+    return _VERSION_CACHE[tdef.name]
+
+
 def code_version(tdef: TaskDef) -> str:
-    """Return the task's code version: its pinned `version`, or a digest of its source closure."""
+    """Return the task's code version: its pinned `version`, or the fingerprint of the code it can run."""
     if tdef.version is not None:
         return f"v:{tdef.version}"
-    if tdef.name not in _VERSION_CACHE:
-        import xxhash
+    return task_fingerprint(tdef).version
 
-        h = xxhash.xxh3_128()
-        for mod, src in sorted(source_closure(tdef.module).items()):
-            h.update(f"{mod}\0{len(src)}\0".encode())
-            h.update(src.encode())
-        _VERSION_CACHE[tdef.name] = "src:" + h.hexdigest()
-    return _VERSION_CACHE[tdef.name]
+
+def code_units(tdef: TaskDef) -> dict[str, str]:
+    """Return {"path.py:definition": digest} of what the code version covers ({} when `version` pins it)."""
+    return {} if tdef.version is not None else task_fingerprint(tdef).units
 
 
 @dataclass

@@ -149,7 +149,8 @@ def _publish(store: Store, spec: dict[str, Any], out: Path, seconds: float, log_
                "entries": entries}
     entry = {
         "key": spec["key"], "task": spec["task"], "target": spec["target"], "params": spec["params"],
-        "code_version": spec["code_version"], "libs": spec["libs"], "inputs": spec["input_digests"],
+        "code_version": spec["code_version"], "code_units": spec.get("code_units", {}), "libs": spec["libs"],
+        "inputs": spec["input_digests"],
         "outputs": outputs, "seconds": round(seconds, 4), "log": str(log_path.relative_to(store.root)),
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "host": socket.gethostname(), "runtime": _versions(),
     }

@@ -1,7 +1,8 @@
 """Early cut-off on the real pipeline: a code change that leaves a task's bytes alone keeps its dependents cached.
 
-The job runs against a copy of tasks/ first on PYTHONPATH, so a test can edit a stage's source (a
-comment: its code version changes, its outputs must not) without touching the checkout.
+The job runs against a copy of tasks/ first on PYTHONPATH, so a test can edit a stage's code (a
+top-level statement that runs but changes nothing: its code version changes, its outputs must not)
+without touching the checkout. A comment would not do: comments are not part of any code version.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from typing import Iterator
 import pytest
 
 from conftest import ROOT, spinup, statuses, tiny_job
-from spinup.task import source_closure
+from spinup.task import get_task, register_catalog, task_fingerprint
 from tasks import STAGES
 
 JOB_TASKS = {"prepare", "contour_mask", "inpaint", "coarse_shape", "cut", "thin", "colorize", "rig", "keyframe",
@@ -23,8 +24,9 @@ JOB_TASKS = {"prepare", "contour_mask", "inpaint", "coarse_shape", "cut", "thin"
 
 
 def importers(module: str) -> set[str]:
-    """The job's tasks whose code version hashes `module`: it, and every task that imports it."""
-    return {t for t in JOB_TASKS if module in source_closure(STAGES[t])}
+    """The job's tasks whose code version covers `module`'s top-level statements: those whose code imports it."""
+    register_catalog(STAGES)
+    return {t for t in JOB_TASKS if module in task_fingerprint(get_task(t)).modules}
 
 
 @pytest.fixture(scope="module")
@@ -52,19 +54,19 @@ def ran(st: dict[str, set[str]]) -> set[str]:
 
 
 @contextlib.contextmanager
-def comment_added(root: Path, module: str) -> Iterator[None]:
-    """Append a comment to the copied `module` (e.g. "motion/rig.py") for the block."""
+def statement_added(root: Path, module: str) -> Iterator[None]:
+    """Append a top-level statement to the copied `module` (e.g. "motion/rig.py") for the block."""
     path = root / "code" / "tasks" / module
     src = path.read_text()
-    path.write_text(src + "# a comment: the code version changes, what the task writes does not\n")
+    path.write_text(src + '_EDITED = "the code version changes, what the task writes does not"\n')
     try:
         yield
     finally:
         path.write_text(src)
 
 
-def test_comment_in_rig_reruns_rig_and_keeps_its_dependents(job: Path):
-    with comment_added(job, "motion/rig.py"):
+def test_an_edit_of_rig_reruns_rig_and_keeps_its_dependents(job: Path):
+    with statement_added(job, "motion/rig.py"):
         st = make(job)
     # the rig's consumers read its files through tasks.motion.rig_format, so only rig's code changed
     assert ran(st) == importers("tasks.motion.rig") == {"rig"}
@@ -73,8 +75,8 @@ def test_comment_in_rig_reruns_rig_and_keeps_its_dependents(job: Path):
         assert st[t] == {"cached"}, (t, st)
 
 
-def test_comment_in_retarget_reruns_retarget_and_keeps_its_dependents(job: Path):
-    with comment_added(job, "motion/retarget.py"):
+def test_an_edit_of_retarget_reruns_retarget_and_keeps_its_dependents(job: Path):
+    with statement_added(job, "motion/retarget.py"):
         st = make(job)
     assert ran(st) == importers("tasks.motion.retarget") == {"retarget"}
     # retarget wrote the same animation.npz, GLB and FBX again

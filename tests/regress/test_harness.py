@@ -61,7 +61,7 @@ def test_first_run_is_new_then_accept_writes_the_baseline(fx: Fixture):
     assert res.ok and {r.verdict for r in res.rows} == {"new"}
     doc = harness.accept(res, fx.baseline)
     m = doc["metrics"]["rx_stage/a/score"]
-    assert m["value"] == 1.0 and m["better"] == "higher" and m["tolerance"] == 0.1 and m["code"].startswith("src:")
+    assert m["value"] == 1.0 and m["better"] == "higher" and m["tolerance"] == 0.1 and m["code"].startswith("ast:")
     assert set(doc["digests"]) >= {"a:rx_stage", "b:rx_check_other"}
     again = fx.run()
     assert again.ok and {r.verdict for r in again.rows} == {"ok"}

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from spinup.keys import KEY_SCHEMA, encode, task_key
 from spinup.task import Params, code_version, get_task
 
+ROOT = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.usefixtures("catalog")  # get_task by name: register the catalog here
 
 
@@ -40,19 +43,23 @@ def test_pinned_default_params_of_pipeline_tasks():
         assert xxhash.xxh3_64_hexdigest(encode(params)) == digest, (name, params)
 
 
-def test_code_version_follows_source_and_pins():
+def test_code_version_follows_the_code_a_task_can_run():
+    from spinup.task import task_fingerprint
+
     tdef = get_task("inpaint")
     v = code_version(tdef)
-    assert v.startswith("src:") and len(v) == 36
-    from spinup.task import source_closure
+    assert v.startswith("ast:") and len(v) == 36
+    fp = task_fingerprint(tdef)
+    assert "tasks.image.inpaint" in fp.modules and all(m.startswith("tasks") for m in fp.modules)
+    assert "tasks/image/inpaint.py:inpaint" in fp.units and "tasks/common/raster.py:write_png" in fp.units
+    assert "tasks/common/raster.py:square_crop" not in fp.units  # in raster.py, but inpaint never calls it
+    # train_outline imports style_training, which imports style_net: the fingerprint follows that second step
+    fp = task_fingerprint(get_task("train_outline"))
+    assert "tasks.style.style_net" in fp.modules
+    assert "tasks.style.style_net" not in (ROOT / "tasks/style/train_outline.py").read_text()
 
-    closure = source_closure(tdef.module)
-    assert "tasks.image.inpaint" in closure and all(m.startswith("tasks") for m in closure)
-    # train_outline imports style_training, which imports style_net: the closure follows that second step
-    closure = source_closure(get_task("train_outline").module)
-    assert "tasks.style.style_net" in closure
-    assert "from tasks.style.style_net" not in closure["tasks.style.train_outline"]
 
+PINNED_PROBE_VERSION = "ast:200a5c964238f3a42065118a8f641d8f"  # probe_hashed: a.py -> b.py:g -> c.py:h
 
 PROBE = {  # a hashed package (probe.hashed) inside a package whose other modules do not count (probe.util)
     "probe/__init__.py": "",
@@ -82,6 +89,7 @@ def probe(tmp_path, monkeypatch):
         (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / rel).write_text(text)
     monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(sys, "dont_write_bytecode", True)  # a reload after a same-size edit must read the source
     monkeypatch.setattr(st, "_HASHED_PACKAGES", ("tasks", "probe.hashed"))
     monkeypatch.setattr(st, "_VERSION_CACHE", {})
     monkeypatch.setattr(st, "REGISTRY", dict(st.REGISTRY))
@@ -92,38 +100,60 @@ def probe(tmp_path, monkeypatch):
 
 
 def probe_versions(edit=None) -> tuple[str, str]:
-    """(code version of probe_hashed, of probe_pinned) after applying `edit` (path, new text), cache cleared."""
+    """(code version of probe_hashed, of probe_pinned) after applying `edit` (path, new text), cache cleared.
+
+    An edit of a.py re-imports it, so that a changed `version=` pin is seen."""
+    import importlib
+    import sys
+
     import spinup.task as st
 
     if edit is not None:
         edit[0].write_text(edit[1])
+        if edit[0].name == "a.py":
+            importlib.reload(sys.modules["probe.hashed.a"])
     st._VERSION_CACHE.clear()
     return code_version(get_task("probe_hashed")), code_version(get_task("probe_pinned"))
 
 
-def test_code_version_covers_the_transitive_closure_and_nothing_outside(probe):
-    from spinup.task import source_closure
+def test_code_version_covers_what_runs_and_nothing_else(probe):
+    from spinup.task import task_fingerprint
 
     v0, pinned = probe_versions()
-    assert v0.startswith("src:") and pinned == "v:x"
-    # c is imported only by b, which a imports: editing c changes a's version
+    assert v0.startswith("ast:") and pinned == "v:x"
+    # c is imported only by b, which a imports: a change of what c's h does changes a's version
     v1, _ = probe_versions((probe / "probe/hashed/c.py", "def h():\n    return 2\n"))
     assert v1 != v0
-    v2, _ = probe_versions((probe / "probe/hashed/b.py", PROBE["probe/hashed/b.py"] + "# edited\n"))
-    assert v2 not in (v0, v1)
+    # a comment, a docstring, blank lines and a reformat change nothing that runs
+    b = PROBE["probe/hashed/b.py"]
+    for text in (b + "# edited\n", b.replace("def g():\n", 'def g():\n    """Call h."""\n'),
+                 b.replace("\n\n", "\n\n\n\n"), b.replace("return h()", "return (\n        h()\n    )")):
+        assert probe_versions((probe / "probe/hashed/b.py", text))[0] == v1, text
     # a module outside the hashed packages does not count, though a imports it (as it does json and spinup.task)
-    v3, _ = probe_versions((probe / "probe/util.py", "U = 2\n"))
-    assert v3 == v2
-    assert probe_versions((probe / "probe/hashed/c.py", PROBE["probe/hashed/c.py"]))[0] not in (v0, v1, v2)
-    assert set(source_closure("probe.hashed.a")) == {"probe.hashed.a", "probe.hashed.b", "probe.hashed.c"}
+    assert probe_versions((probe / "probe/util.py", "U = 2\n"))[0] == v1
+    assert probe_versions((probe / "probe/hashed/c.py", PROBE["probe/hashed/c.py"]))[0] == v0
+    fp = task_fingerprint(get_task("probe_hashed"))
+    assert fp.modules == {"probe.hashed.a", "probe.hashed.b", "probe.hashed.c"} and fp.fallbacks == ()
+    assert set(fp.units) == {"probe/hashed/a.py:probe_hashed", "probe/hashed/b.py:g", "probe/hashed/c.py:h"}
 
 
-def test_a_pinned_version_ignores_source_edits(probe):
+def test_pinned_code_version_digest(probe):
+    # If this changes, every cached result of every user is invalidated: change the fingerprint on purpose.
+    assert probe_versions()[0] == PINNED_PROBE_VERSION
+
+
+def test_a_pinned_version_ignores_edits_and_a_bump_re_keys(probe):
+    from spinup.task import code_units
+
     _, pinned = probe_versions()
     for rel in ("probe/hashed/a.py", "probe/hashed/b.py", "probe/hashed/c.py"):
         edited = probe_versions((probe / rel, PROBE[rel] + "\nEDITED = True\n"))
         assert edited == (edited[0], "v:x") and edited[0] != probe_versions((probe / rel, PROBE[rel]))[0], rel
-    assert pinned == "v:x"
+    # the body of the pinned task itself: still v:x; the pin is the maintainer's "this re-runs" switch
+    a = probe / "probe/hashed/a.py"
+    assert probe_versions((a, PROBE["probe/hashed/a.py"].replace("return g()\n", "return g() + 1\n")))[1] == "v:x"
+    assert probe_versions((a, PROBE["probe/hashed/a.py"].replace("version='x'", "version='y'")))[1] == "v:y"
+    assert pinned == "v:x" and code_units(get_task("probe_pinned")) == {}
 
 
 def test_params_are_frozen_and_strict():
