@@ -42,7 +42,7 @@ class Unit:
     binds: dict[str, list[Bind]]  # names its own imports bind (function-local imports)
     dynamic: tuple[tuple[str, str], ...]  # ("self" | "reflect" | "import", detail)
     stars: tuple[str, ...]  # modules it star-imports
-    decorators: frozenset[str] = frozenset()  # root names of its decorators and metaclass
+    runs: frozenset[str] = frozenset()  # root names of what its definition calls on import (decorators, ...)
     bases: frozenset[str] = frozenset()  # its base classes, as written
     hooks: bool = False  # a class defining __init_subclass__: subclassing it runs its code
 
@@ -228,14 +228,31 @@ def _unit(node: ast.stmt, name: str, kind: str, pkg: str) -> Unit:
     scan = _Scan(pkg)
     out: list[str] = []
     _serial(node, scan, out)
-    runs = [d.func if isinstance(d, ast.Call) else d for d in getattr(node, "decorator_list", ())]
-    runs += [k.value for k in getattr(node, "keywords", ()) if k.arg == "metaclass"]
     bases = frozenset(c for b in getattr(node, "bases", ()) if (c := dotted(b)))
     hooks = isinstance(node, ast.ClassDef) and any(
         isinstance(b, ast.FunctionDef) and b.name == "__init_subclass__" for b in node.body)
+    runs = frozenset(_definition_calls(node)) if isinstance(node, _DEFS) else frozenset()
     return Unit(name, kind, digest(kind, name, *out), frozenset(scan.refs), dict(scan.binds),
-                tuple(scan.dynamic), tuple(scan.stars),
-                frozenset(c.split(".")[0] for r in runs if (c := dotted(r))), bases, hooks)
+                tuple(scan.dynamic), tuple(scan.stars), runs, bases, hooks)
+
+
+def _definition_calls(node: ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef) -> set[str]:
+    """Root names of what a def or class statement calls as it runs (on import): its decorators and
+    metaclass, and any call in its decorators' arguments, default values, bases or a class's own body."""
+    roots = {dotted(d.func if isinstance(d, ast.Call) else d) for d in node.decorator_list}
+    parts: list[ast.AST] = list(node.decorator_list)
+    if isinstance(node, ast.ClassDef):
+        roots |= {dotted(k.value) for k in node.keywords if k.arg == "metaclass"}
+        parts += [*node.bases, *node.keywords]
+        for stmt in node.body:
+            if isinstance(stmt, _DEFS):
+                roots |= _definition_calls(stmt)
+            else:
+                parts.append(stmt)
+    else:
+        parts += [*node.args.defaults, *(d for d in node.args.kw_defaults if d is not None)]
+    roots |= {dotted(n.func) for p in parts for n in ast.walk(p) if isinstance(n, ast.Call)}
+    return {r.split(".")[0] for r in roots if r}
 
 
 _SCOPES = (*_DEFS, ast.Lambda, ast.ListComp, ast.SetComp, ast.DictComp, ast.GeneratorExp)

@@ -71,9 +71,10 @@ class _Walk:
         return name in mc.defs or name in mc.consts or any(self.hashed(b.module) for b in mc.binds.get(name, ()))
 
     def registers(self, mc: ModuleCode, u: Unit, depth: int = 0) -> bool:
-        """True when defining `u` runs project code that may record it somewhere (a registry):
-        a project decorator or metaclass, or a project base class's __init_subclass__."""
-        if any(self.is_project_name(mc, d) for d in u.decorators):
+        """True when defining `u` runs project code, which may record it somewhere (a registry): a project
+        decorator or metaclass, a project call in a default value or a base, a project base class's
+        __init_subclass__."""
+        if any(self.is_project_name(mc, d) for d in u.runs):
             return True
         for base in u.bases if depth < 16 else ():
             hit = self.peek(mc, base)
@@ -115,6 +116,10 @@ class _Walk:
         self.fallbacks.append(f"{mc.rel}: whole module ({why})")
         for u in mc.defs.values():
             self.reach(mc, u)
+        for name, binds in sorted(mc.binds.items()):  # what it imported is reachable through it too
+            for kind, target in (t for b in binds for t in self.resolve_bind(b)):
+                if kind == "mod":
+                    self.whole(target, f"imported as {name} by {mc.rel}, counted whole")
 
     def run(self, function: str) -> dict[int, list[str]]:
         """Walk from `function` of the root module; return {unit id: its resolved bindings}."""

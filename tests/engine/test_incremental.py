@@ -77,6 +77,30 @@ def test_code_change_reruns_task_and_revert_hits(textjob: TextJob, tmp_path_fact
     assert set(make().values()) == {"cached"}
 
 
+def test_explain_names_the_changed_definition_and_reads_old_entries(textjob: TextJob, tmp_path_factory):
+    import json
+
+    mod_dir = tmp_path_factory.mktemp("mod")
+    shutil.copy(FIXTURES / "enginewf.py", mod_dir / "enginewf.py")
+    shutil.copy(FIXTURES / "wf_join.py", mod_dir / "wf_join.py")
+    env = {"PYTHONPATH": os.pathsep.join([str(mod_dir), str(ROOT)])}
+    spinup("make", "job.toml", cwd=textjob.root, env=env)
+    src = (mod_dir / "wf_join.py").read_text()
+    (mod_dir / "wf_join.py").write_text(src.replace('"""Join two upstream texts."""', '"""Join them."""  # doc'))
+    out = spinup("explain", "job.toml", "a", cwd=textjob.root, env=env).stdout
+    assert "would run" not in out  # a docstring and a comment: nothing that runs changed
+    (mod_dir / "wf_join.py").write_text(src.replace("+ params.sep +", "+ params.sep + params.sep +"))
+    out = spinup("explain", "job.toml", "a/walk", cwd=textjob.root, env=env).stdout
+    line = next(ln for ln in out.splitlines() if "wf_join" in ln)
+    assert "code: wf_join.py:wf_join changed" in line and "wf_upper" not in line, out
+    # entries written before per-definition digests still serve hits, and explain says what it cannot name
+    for entry in (textjob.root / ".spinup" / "actions").rglob("*.json"):
+        doc = json.loads(entry.read_text())
+        entry.write_text(json.dumps({k: v for k, v in doc.items() if k != "code_units"}))
+    out = spinup("explain", "job.toml", "a/walk", cwd=textjob.root, env=env).stdout
+    assert "cannot name the definition" in out and "cached" in out, out
+
+
 def test_dry_run_submits_nothing(textjob: TextJob):
     p = spinup("make", "job.toml", "--dry-run", cwd=textjob.root)
     assert "would run" in p.stdout

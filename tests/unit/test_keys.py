@@ -169,3 +169,25 @@ def test_params_are_frozen_and_strict():
         assert issubclass(model, Params)
         for fname, f in model.model_fields.items():
             assert f.description, f"{name}.{fname} has no description"
+
+
+def test_python_and_the_computing_libraries_are_in_every_key(monkeypatch):
+    import sys
+    from importlib import metadata
+
+    import spinup.task as st
+    from spinup.graph import Node
+    from spinup.scheduler import Planner
+
+    tdef = get_task("inpaint")
+    libs = st.library_versions(tdef)
+    assert libs["python"] == f"{sys.version_info[0]}.{sys.version_info[1]}"
+    assert set(st.KEY_LIBRARIES) <= set(libs) and set(tdef.libraries) <= set(libs)
+    assert libs["numpy"] == metadata.version("numpy")
+    node = Node("inpaint", "a", tdef.params(), {})
+    key = Planner(None).key_of(node, {})[0]
+    for lib, fake in (("numpy", "0.0.1"), ("bpy", "absent"), ("opencv-contrib-python-headless", "9.9")):
+        with monkeypatch.context() as m:
+            m.setitem(st._LIB_CACHE, lib, fake)
+            assert Planner(None).key_of(node, {})[0] != key, lib
+    assert Planner(None).key_of(node, {})[0] == key
