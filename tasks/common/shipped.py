@@ -1,7 +1,7 @@
 """The shipped model weights that tasks load from tasks/weights/, and their pinned digests.
 
-A task's cache key covers the source of the modules it imports, not data files: pinning each
-file's xxh3-128 here makes a retrained file change the keys of the tasks that load it (prepare).
+A task's cache key covers the code it can run, not data files: pinning each file's xxh3-128 here
+(a table `shipped` reads) makes a retrained file change the keys of the tasks that load it (prepare).
 `make weights-keypoints` / `make weights-segment` re-pin with `python -m tasks.common.shipped NAME`.
 The contour detector's weights travel as a task input instead (workflows.drawing_spinup).
 """
