@@ -2,15 +2,12 @@
 
 A unit's digest covers its kind, its name and its AST without docstrings, comments, layout, line
 numbers or plain imports: an import's effect is the names it binds, which the fingerprint
-(spinup/fingerprint.py) records where they are used. Parsed modules are cached per process and
-re-parsed only when their bytes change.
+(spinup/fingerprint.py) records where they are used. spinup/code_cache.py finds and caches them.
 """
 
 from __future__ import annotations
 
 import ast
-import importlib.util
-import sys
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -61,6 +58,7 @@ class ModuleCode:
 
 
 def digest(*parts: str) -> str:
+    """Return the xxh3-128 hex digest of `parts` joined by NUL (reprs and names never contain one)."""
     return xxhash.xxh3_128_hexdigest("\0".join(parts).encode())
 
 
@@ -111,25 +109,24 @@ class _Scan:
     inner: set[int] = field(default_factory=set)  # ids of the links inside a chain already recorded
 
     def node(self, n: ast.AST) -> None:
-        if id(n) in self.inner:
-            return
-        if isinstance(n, ast.Name):
+        """Record what one node uses or binds (most kinds of node need nothing)."""
+        handle = _HANDLERS.get(type(n))
+        if handle is not None:
+            handle(self, n)
+
+    def name(self, n: ast.Name) -> None:
+        if id(n) not in self.inner:
             self.refs.add(n.id)
-        elif isinstance(n, ast.Attribute):
-            self.attribute(n)
-        elif isinstance(n, ast.Call):
-            self.call(n)
-        elif isinstance(n, (ast.Import, ast.ImportFrom)):
-            found, stars = _import_binds(n, self.pkg)
-            for name, b in found:
-                self.binds[name].append(b)
-            self.stars.extend(stars)
-        elif isinstance(n, (ast.arg, ast.AnnAssign)):
-            self.annotation(n.annotation)
-        elif isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef)):
-            self.annotation(n.returns)
+
+    def imports(self, n: ast.Import | ast.ImportFrom) -> None:
+        found, stars = _import_binds(n, self.pkg)
+        for name, b in found:
+            self.binds[name].append(b)
+        self.stars.extend(stars)
 
     def attribute(self, n: ast.Attribute) -> None:
+        if id(n) in self.inner:
+            return
         chain = self.whole_chain(n)
         if chain is None:
             return
@@ -177,6 +174,14 @@ class _Scan:
                     continue
                 for sub in ast.walk(tree):
                     self.node(sub)
+
+
+_HANDLERS = {ast.Name: _Scan.name, ast.Attribute: _Scan.attribute, ast.Call: _Scan.call,
+             ast.Import: _Scan.imports, ast.ImportFrom: _Scan.imports,
+             ast.arg: lambda scan, n: scan.annotation(n.annotation),
+             ast.AnnAssign: lambda scan, n: scan.annotation(n.annotation),
+             ast.FunctionDef: lambda scan, n: scan.annotation(n.returns),
+             ast.AsyncFunctionDef: lambda scan, n: scan.annotation(n.returns)}
 
 
 def _plain_import(s: ast.AST) -> bool:
@@ -310,39 +315,3 @@ def parse_module(name: str, path: Path, source: str) -> ModuleCode:
         for n in names:
             consts[n].append(u)
     return ModuleCode(name, rel, defs, stmts, dict(consts), dict(binds), tuple(stars))
-
-
-_PARSED: dict[str, tuple[str, ModuleCode]] = {}  # "module\0path" -> (digest of its bytes, parsed)
-
-
-def module_file(modname: str) -> Path | None:
-    """Return the source file of module `modname` without importing it (None if it is no module)."""
-    mod = sys.modules.get(modname)
-    if mod is not None:
-        f = getattr(mod, "__file__", None)
-        path = Path(f) if f else None
-    else:
-        top, *rest = modname.split(".")
-        spec = sys.modules[top].__spec__ if top in sys.modules else importlib.util.find_spec(top)
-        if spec is None:
-            return None
-        if not rest:
-            path = Path(spec.origin) if spec.origin else None
-        else:
-            base = [Path(r).joinpath(*rest) for r in spec.submodule_search_locations or ()]
-            path = next((c for b in base for c in (b.with_suffix(".py"), b / "__init__.py") if c.is_file()), None)
-    return path if path is not None and path.suffix == ".py" and path.is_file() else None
-
-
-def load_code(modname: str) -> ModuleCode | None:
-    """Return the parsed module (re-parsed only when its bytes changed), or None if it has no source."""
-    path = module_file(modname)
-    if path is None:
-        return None
-    data = path.read_bytes()
-    tag = xxhash.xxh3_64_hexdigest(data)
-    hit = _PARSED.get(f"{modname}\0{path}")
-    if hit is None or hit[0] != tag:
-        hit = tag, parse_module(modname, path, data.decode("utf-8"))
-        _PARSED[f"{modname}\0{path}"] = hit
-    return hit[1]

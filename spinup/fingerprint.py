@@ -1,25 +1,26 @@
-"""Fingerprint the code a task runs: digests of the definitions it can reach, not of whole files.
+"""Fingerprint the code a task can run: digests of the definitions it reaches, not of whole files.
 
-Every top-level definition (function, class) and every other top-level statement of a module is a
-*unit*; its digest is over its kind, its name and its normalised AST (no docstrings, comments,
-layout or line numbers; project imports reduced to the names they bind), plus what each name it
-uses resolves to. The walk starts at the task function and follows the names a reached unit uses
-(``write_png``, ``raster.write_png``, a decorator, a default value, a base class, an annotation)
-through imports, top-level and function-local alike, into the hashed packages only. A module that
-reached code imports is *loaded*: its top-level statements and the definitions a project decorator
-registers count as reached. Where names cannot be followed (``globals()``, ``eval``, ``exec``,
-``getattr(module, name)`` on a project module, ``import *``, a computed import, an unknown
-attribute) the whole module counts, and the fingerprint says so in ``fallbacks``.
+Units (spinup/code_parse.py) are a module's top-level definitions and statements, digested without
+docstrings, comments or layout. The walk starts at the task function and follows the names reached
+code uses (``write_png``, ``raster.write_png``, a decorator, a default value, a base class, an
+annotation) through imports, top-level and function-local alike, into the hashed packages only. A
+module that reached code imports is *loaded*: its top-level statements count, and so does every
+definition whose statement runs project code on import (a registering decorator, say). Where
+names cannot be followed (``globals()``, ``eval``, ``getattr`` on a project module with a computed
+name, ``import *``, a computed import, a module passed as a value, an unknown attribute) the whole
+module counts, and the fingerprint lists why in ``fallbacks``.
 
-Unit digests name a definition by its name and content, never its module, so moving a function to
-another module leaves every key alone. See docs/engine.md, "Code fingerprints".
+A unit's digest names what its names resolve to by name and content, never by module, so moving a
+function to another module leaves every key alone. See docs/engine.md, "Code fingerprints".
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from spinup.code_parse import Bind, ModuleCode, Unit, digest, load_code
+from spinup.code_cache import load_code
+from spinup.code_parse import Bind, ModuleCode, Unit, digest
+from spinup.errors import SpinupError
 
 
 @dataclass
@@ -45,6 +46,7 @@ class _Walk:
     fallbacks: list[str] = field(default_factory=list)
 
     def hashed(self, modname: str) -> bool:
+        """True for the task's own module and modules of the hashed packages."""
         return modname == self.root or any(modname == p or modname.startswith(p + ".") for p in self.packages)
 
     def load(self, modname: str) -> ModuleCode | None:
@@ -68,6 +70,7 @@ class _Walk:
         return mc
 
     def is_project_name(self, mc: ModuleCode, name: str) -> bool:
+        """True when `name` in `mc` is the project's: defined there, or imported from a hashed module."""
         return name in mc.defs or name in mc.consts or any(self.hashed(b.module) for b in mc.binds.get(name, ()))
 
     def registers(self, mc: ModuleCode, u: Unit, depth: int = 0) -> bool:
@@ -98,11 +101,13 @@ class _Walk:
         return self.peek(sub, rest, depth + 1) if sub is not None else None
 
     def load_bind(self, b: Bind) -> None:
+        """Load what an import statement runs: its module, and a submodule it names."""
         mc = self.load(b.module)
         if mc is not None and b.attr and not (b.attr in mc.defs or b.attr in mc.binds or b.attr in mc.consts):
             self.load(f"{b.module}.{b.attr}")  # `from package import submodule`
 
     def reach(self, mc: ModuleCode, u: Unit) -> None:
+        """Count `u` (once) and queue it, so the names it uses are followed."""
         if id(u) not in self.reached:
             self.reached[id(u)] = (mc, u)
             self.todo.append((mc, u))
@@ -125,8 +130,6 @@ class _Walk:
         """Walk from `function` of the root module; return {unit id: its resolved bindings}."""
         mc = self.load(self.root)
         if mc is None:
-            from spinup.errors import SpinupError
-
             raise SpinupError(f"cannot fingerprint {self.root}: no Python source found")
         if function in mc.defs:
             self.reach(mc, mc.defs[function])
@@ -139,6 +142,7 @@ class _Walk:
         return bindings
 
     def visit(self, mc: ModuleCode, u: Unit) -> list[str]:
+        """Follow what a reached unit imports and uses; return its "name=label" bindings."""
         for bs in u.binds.values():
             for b in bs:
                 self.load_bind(b)
@@ -156,6 +160,7 @@ class _Walk:
         return sorted(set(out))
 
     def dynamic(self, mc: ModuleCode, u: Unit, what: str, detail: str) -> None:
+        """Count whole the module a dynamic lookup may reach into."""
         if what == "self":
             self.whole(mc.name, f"{detail} in {u.name}")
         elif what == "import":
@@ -167,6 +172,7 @@ class _Walk:
                     self.whole(target, f"attributes looked up by a computed name in {mc.rel}:{u.name}")
 
     def resolve_chain(self, mc: ModuleCode, u: Unit, ref: str) -> list[tuple[str, str]]:
+        """Resolve "a.b.c" as used in `u`: the head by name, then attributes while they are modules."""
         head, *rest = ref.split(".")
         targets = self.resolve_name(mc, u, head)
         for part in rest:
@@ -177,6 +183,7 @@ class _Walk:
         return targets
 
     def resolve_name(self, mc: ModuleCode, u: Unit, name: str) -> list[tuple[str, str]]:
+        """Every target `name` may mean in `u`: its own imports, then the module's definitions, imports, constants."""
         out = [t for b in u.binds.get(name, ()) for t in self.resolve_bind(b)]
         if name in mc.defs:
             self.reach(mc, mc.defs[name])
@@ -187,6 +194,7 @@ class _Walk:
         return out
 
     def resolve_bind(self, b: Bind) -> list[tuple[str, str]]:
+        """Resolve what one import binds: a third-party name, a project module, or a name inside one."""
         if not self.hashed(b.module):
             return [("ext", b.module + (f":{b.attr}" if b.attr else ""))]
         if self.load(b.module) is None:
@@ -194,6 +202,7 @@ class _Walk:
         return [("mod", b.module)] if b.attr is None else self.resolve_attr(b.module, b.attr)
 
     def resolve_attr(self, modname: str, attr: str, depth: int = 0) -> list[tuple[str, str]]:
+        """Resolve `modname`.`attr`: a definition, a constant, a re-export, a submodule, else the whole module."""
         mc = self.load(modname)
         if mc is None:
             return [("ext", f"{modname}:{attr}")]

@@ -197,7 +197,7 @@ def test_a_project_base_class_with_init_subclass_registers_its_subclasses(pkg):
 
 
 def test_parsed_modules_are_cached_until_their_bytes_change(pkg):
-    from spinup import code_parse
+    from spinup import code_cache
 
     t0 = time.perf_counter()
     first = versions()
@@ -207,7 +207,7 @@ def test_parsed_modules_are_cached_until_their_bytes_change(pkg):
     assert time.perf_counter() - t0 < max(cold, 0.05)
     edit(pkg, "deep.py", "x * 2", "x * 4")  # same size, same second: the bytes decide
     assert versions()["fp_local_import"] != first["fp_local_import"]
-    assert any(k.startswith("fpkg.deep\0") for k in code_parse._PARSED)
+    assert any(k.startswith("fpkg.deep\0") for k in code_cache._PARSED)
 
 
 def test_explain_names_the_changed_added_removed_and_moved_definitions():
@@ -229,3 +229,29 @@ def test_explain_names_the_changed_added_removed_and_moved_definitions():
     assert library_change({"numpy": "1.26.4", "scipy": "1"}, {"numpy": "2.0.0", "python": "3.11"}) == [
         "library numpy changed 1.26.4 -> 2.0.0", "libraries added to the key: python 3.11",
         "libraries no longer in the key: scipy"]
+
+
+def test_parsed_units_are_kept_beside_the_bytecode_and_trusted_only_for_the_same_bytes(pkg, tmp_path, monkeypatch):
+    from spinup import code_cache
+
+    monkeypatch.setattr(sys, "dont_write_bytecode", False)
+    monkeypatch.setattr(sys, "pycache_prefix", str(tmp_path / "pyc"))
+    monkeypatch.setattr(code_cache, "_PARSED", {})
+    first = versions()
+    kept = code_cache.cache_path(pkg / "deep.py")
+    assert kept.is_file() and kept.name == f"deep.{sys.implementation.cache_tag}.spinup-units.json"
+
+    def no_parsing(*args):
+        raise AssertionError("parsed again")
+
+    with monkeypatch.context() as m:  # a fresh process: every module comes from its kept units
+        m.setattr(code_cache, "_PARSED", {})
+        m.setattr(code_cache, "parse_module", no_parsing)
+        assert versions() == first
+    monkeypatch.setattr(code_cache, "_PARSED", {})
+    kept.write_text("{not json")  # a damaged entry is parsed again, and rewritten
+    assert versions() == first and kept.read_text().startswith('{"key"')
+    edit(pkg, "deep.py", "x * 2", "x * 4")
+    assert versions()["fp_local_import"] != first["fp_local_import"]
+    monkeypatch.setattr(code_cache, "_PARSED", {})
+    assert versions()["fp_local_import"] != first["fp_local_import"]

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-from spinup.code_parse import module_file
+from spinup.code_cache import module_file
 from spinup.fingerprint import fingerprint
 from spinup.task import TaskContext, get_task, register_catalog, task_fingerprint
 
