@@ -137,7 +137,13 @@ def code_change(old_version: str | None, old_units: dict[str, str] | None, versi
         return "code changed (the stored result predates per-definition digests: cannot name the definition)"
     gone = {k: d for k, d in old_units.items() if k not in units}
     new = {k: d for k, d in units.items() if k not in old_units}
-    moved = {k: next(g for g, d in gone.items() if d == new[k]) for k in new if new[k] in gone.values()}
+    moved: dict[str, str] = {}  # a definition by the same name and digest, now in another module
+    for k, d in new.items():
+        name = k.split(":")[-1]
+        src = next((g for g, e in gone.items() if e == d and g.split(":")[-1] == name and not name.startswith("<")
+                    and g not in moved.values()), None)
+        if src is not None:
+            moved[k] = src
     lines = [f"{k} changed" for k in sorted(set(units) & set(old_units)) if units[k] != old_units[k]]
     lines += [f"{src} moved to {k}" for k, src in sorted(moved.items())]
     lines += [f"{k} added" for k in sorted(new) if k not in moved]

@@ -220,6 +220,9 @@ def test_explain_names_the_changed_added_removed_and_moved_definitions():
     assert code_change("ast:1", old, "ast:2", new) == (
         "code: tasks/common/raster.py:write_png changed; tasks/a.py:mover moved to tasks/b.py:mover; "
         "tasks/a.py:fresh added; tasks/a.py:gone removed")
+    # the same digest under another name is no move, nor is a nameless statement (`<if>`) of another module
+    assert code_change("ast:1", {"a.py:f": "1", "a.py:<if>": "2"}, "ast:2", {"b.py:g": "1", "b.py:<if>": "2"}) == (
+        "code: b.py:<if> added; b.py:g added; a.py:<if> removed; a.py:f removed")
     many = {f"tasks/a.py:f{i}": "x" for i in range(9)}
     assert code_change("ast:1", {}, "ast:2", many).startswith("code changed (the stored result predates")
     assert code_change("ast:1", {k: "y" for k in many}, "ast:2", many).endswith("; and 3 more")
