@@ -20,11 +20,14 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Iterator, TypeVar
+from typing import TYPE_CHECKING, Any, Callable, Iterable, Iterator, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field  # noqa: F401  (re-exported: tasks import Field from here)
 
 from spinup.errors import SpinupError
+
+if TYPE_CHECKING:
+    from spinup.fingerprint import Fingerprint
 
 T = TypeVar("T")
 
@@ -111,7 +114,7 @@ def get_task(name: str) -> TaskDef:
     return REGISTRY[name]
 
 
-_VERSION_CACHE: dict[str, Any] = {}  # task name -> its Fingerprint (spinup.fingerprint), once per process
+_VERSION_CACHE: dict[str, Fingerprint] = {}  # task name -> the fingerprint of its code, once per process
 _LIB_CACHE: dict[str, str] = {}
 # Distributions that compute results in most tasks: their versions join every key, with Python's minor version.
 KEY_LIBRARIES = ("torch", "numpy", "bpy", "libigl", "pymeshlab", "opencv-contrib-python-headless", "scikit-image")
@@ -132,7 +135,7 @@ def library_versions(tdef: TaskDef) -> dict[str, str]:
     return out
 
 
-def task_fingerprint(tdef: TaskDef):  # -> spinup.fingerprint.Fingerprint
+def task_fingerprint(tdef: TaskDef) -> Fingerprint:
     """Return the fingerprint of the code the task can run (cached per process)."""
     if tdef.name not in _VERSION_CACHE:
         from spinup.fingerprint import fingerprint
