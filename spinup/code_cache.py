@@ -23,25 +23,33 @@ from spinup import code_parse
 from spinup.code_parse import Bind, ModuleCode, Unit, parse_module
 
 _PARSED: dict[str, tuple[str, ModuleCode]] = {}  # "module\0path" -> (cache key, parsed)
-_PARSER = xxhash.xxh3_128_hexdigest(Path(code_parse.__file__).read_bytes() + sys.implementation.cache_tag.encode())
+# Entries are trusted only from this parser and this reader: the source of code_parse.py and of this file.
+_PARSER = xxhash.xxh3_128_hexdigest(Path(code_parse.__file__).read_bytes() + Path(__file__).read_bytes()
+                                    + sys.implementation.cache_tag.encode())
 
 
 def module_file(modname: str) -> Path | None:
-    """Return the source file of module `modname` without importing it (None if it is no module)."""
-    mod = sys.modules.get(modname)
-    if mod is not None:
-        f = getattr(mod, "__file__", None)
-        path = Path(f) if f else None
+    """Return the source file of module `modname` without importing it (None if it is no module).
+
+    Found from the top-level package's search locations as the import system would find it (a package
+    directory before a module file), never from ``sys.modules``: what is already imported must not
+    change the answer."""
+    top, *rest = modname.split(".")
+    try:
+        spec = importlib.util.find_spec(top)  # the imported package's spec once it is imported
+    except (ImportError, ValueError):
+        return None
+    if spec is None:
+        return None
+    if not rest:
+        path = Path(spec.origin) if spec.origin else None
     else:
-        top, *rest = modname.split(".")
-        spec = sys.modules[top].__spec__ if top in sys.modules else importlib.util.find_spec(top)
-        if spec is None:
-            return None
-        if not rest:
-            path = Path(spec.origin) if spec.origin else None
-        else:
-            base = [Path(r).joinpath(*rest) for r in spec.submodule_search_locations or ()]
-            path = next((c for b in base for c in (b.with_suffix(".py"), b / "__init__.py") if c.is_file()), None)
+        path = None
+        for root in spec.submodule_search_locations or ():
+            base = Path(root).joinpath(*rest)
+            path = next((c for c in (base / "__init__.py", base.with_name(base.name + ".py")) if c.is_file()), None)
+            if path is not None:
+                break
     return path if path is not None and path.suffix == ".py" and path.is_file() else None
 
 

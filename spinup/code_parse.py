@@ -165,15 +165,23 @@ class _Scan:
                 self.dynamic.append(("self", "an import of a computed name"))
 
     def annotation(self, ann: ast.AST | None) -> None:
-        """Follow names inside string annotations too (pydantic and dataclasses evaluate them)."""
+        """Follow names inside string annotations too (pydantic and dataclasses evaluate them).
+
+        Each string is parsed into a tree of its own and scanned by a scan of its own, while that tree
+        is alive: `inner` holds ids, and an id of a freed node is reused by later nodes, so ids of one
+        string's nodes must never be looked up for another's (a name would be dropped or not by where
+        the allocator put it, and the digest would differ between processes)."""
         for n in ast.walk(ann) if ann is not None else ():
             if isinstance(n, ast.Constant) and isinstance(n.value, str):
                 try:
                     tree = ast.parse(n.value, mode="eval")
                 except SyntaxError:
                     continue
-                for sub in ast.walk(tree):
-                    self.node(sub)
+                sub = _Scan(self.pkg)
+                for node in ast.walk(tree):
+                    sub.node(node)
+                self.refs |= sub.refs
+                self.dynamic.extend(sub.dynamic)
 
 
 _HANDLERS = {ast.Name: _Scan.name, ast.Attribute: _Scan.attribute, ast.Call: _Scan.call,

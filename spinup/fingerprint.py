@@ -79,7 +79,7 @@ class _Walk:
         __init_subclass__."""
         if any(self.is_project_name(mc, d) for d in u.runs):
             return True
-        for base in u.bases if depth < 16 else ():
+        for base in sorted(u.bases) if depth < 16 else ():  # sorted: peeking loads modules, and it stops at a hit
             hit = self.peek(mc, base)
             if hit is not None and (hit[1].hooks or self.registers(hit[0], hit[1], depth + 1)):
                 return True
