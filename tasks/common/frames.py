@@ -175,3 +175,20 @@ def resize_to_height(img: np.ndarray, size: int) -> np.ndarray:
         return img
     interp = cv2.INTER_AREA if size < h else cv2.INTER_LANCZOS4
     return cv2.resize(img, (max(1, round(w * size / h)), size), interpolation=interp)
+
+
+def write_fast_png(path: Path, img: np.ndarray) -> None:
+    """Write an (H, W, 3) RGB or (H, W, 4) RGBA uint8 array as a level-1 PNG with deterministic bytes.
+
+    Level 1 is 3.5x faster than level 6 for ~20 % more bytes. `tasks.common.raster.write_png` (level 6,
+    RGB or grey) is in nearly every task's code, so changing it would re-key the whole pipeline; the clip
+    stages, which write ~100 frames per clip, use this one.
+    """
+    import cv2
+    import numpy as np
+
+    code = cv2.COLOR_RGB2BGR if img.shape[-1] == 3 else cv2.COLOR_RGBA2BGRA
+    ok, buf = cv2.imencode(".png", cv2.cvtColor(np.ascontiguousarray(img), code), [cv2.IMWRITE_PNG_COMPRESSION, 1])
+    if not ok:
+        raise OSError(f"cannot encode {Path(path).name} as PNG")
+    Path(path).write_bytes(buf.tobytes())

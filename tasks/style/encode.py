@@ -69,9 +69,8 @@ def encode(ctx: TaskContext, params: EncodeParams, stylized: Path, frames: Path,
     """Write the stylised frames as GIF / MP4 / PNGs, and the comparison strip."""
     import numpy as np
 
-    from tasks.common.frames import read_color, read_index, resize_to_height, write_gif
+    from tasks.common.frames import read_color, read_index, resize_to_height, write_fast_png, write_gif
     from tasks.common.raster import composite_over_white, read_prepared
-    from tasks.style.fast_png import write_fast_png
 
     doc = json.loads((Path(stylized) / "stylized.json").read_text(encoding="utf-8"))
     n, fps = int(doc["count"]), float(doc["fps"])

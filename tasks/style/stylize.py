@@ -76,8 +76,7 @@ def stylize(ctx: TaskContext, params: StylizeParams, frames: Path, texture: Path
     import cv2
     import numpy as np
 
-    from tasks.common.frames import read_frame, read_index, rest_points
-    from tasks.style.fast_png import write_fast_png
+    from tasks.common.frames import read_frame, read_index, rest_points, write_fast_png
     from tasks.style.style_net import warn_bf16
     from tasks.style.style_training import load_weights
     from tasks.style.temporal import stabilise
