@@ -180,9 +180,9 @@ def resize_to_height(img: np.ndarray, size: int) -> np.ndarray:
 def write_fast_png(path: Path, img: np.ndarray) -> None:
     """Write an (H, W, 3) RGB or (H, W, 4) RGBA uint8 array as a level-1 PNG with deterministic bytes.
 
-    Level 1 is 3.5x faster than level 6 for ~20 % more bytes. `tasks.common.raster.write_png` (level 6,
-    RGB or grey) is in nearly every task's code, so changing it would re-key the whole pipeline; the clip
-    stages, which write ~100 frames per clip, use this one.
+    Level 1 is 3.5x faster than level 6 for ~20 % more bytes; the clip stages write ~100 frames per clip.
+    `tasks.common.raster.write_png` (level 6, RGB or grey) stays a function of its own: the training tasks
+    reach it (their previews), so giving it a level argument would retrain every character.
     """
     import cv2
     import numpy as np

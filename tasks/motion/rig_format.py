@@ -3,8 +3,9 @@
 rig.json: {"format", "side", "bones": [{"name", "parent", "head", "tail"}], "weights": method,
 "unweighted_by_bone_heat": count}; weights.npz: index (N, 4) int64, weight (N, 4) float64.
 
-A module apart from tasks.motion.rig so that a consumer's code version hashes the file layout, not
-the rig's algorithm: an edit to rig that leaves its bytes alone re-runs no consumer (early cut-off).
+A module apart from tasks.motion.rig: the file layout its consumers share, not the rig's algorithm.
+An edit to rig re-keys only rig, and its consumers re-run only when the rig's bytes change
+(early cut-off).
 """
 
 from __future__ import annotations
