@@ -139,8 +139,8 @@ def train_patches(net_config: dict, x: np.ndarray, y: np.ndarray, centres: np.nd
     import numpy as np
     import torch
 
-    from tasks.style.style_net import build, discriminator, n_parameters, perceptual_features, pick_device
     from tasks.common.torch_model import torch_threads
+    from tasks.style.style_net import build, discriminator, n_parameters, perceptual_features, pick_device
 
     s = {**TRAIN_DEFAULTS, **settings}
     unknown = set(settings) - set(TRAIN_DEFAULTS)
@@ -353,8 +353,8 @@ def save_weights(path, model, **extra: Any) -> None:
 
 def load_weights(path, role: str):  # -> torch.nn.Module (fused, eval, channels-last, on the picked device)
     """Load a weights.pt (or a directory holding one) written by save_weights; InputError (one line) otherwise."""
-    from tasks.style.style_net import FORMAT, build
     from tasks.common.torch_model import load_network
+    from tasks.style.style_net import FORMAT, build
 
     expected = f"expected a weights.pt written by train_texture / train_outline (format {FORMAT!r})"
     model, _ = load_network(path, role, FORMAT, "spinup style U-Net", expected, build)
