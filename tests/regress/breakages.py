@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -69,9 +68,9 @@ def _job_with_swap(scratch: Path) -> Path:
 
 def _tree_with_colour_shift(scratch: Path) -> Path:
     """A copy of the tree (code and examples) whose colorize shifts every vertex colour."""
-    tree = scratch / "tree"
-    shutil.copytree(ROOT, tree, ignore=shutil.ignore_patterns(".venv", ".git", "out", ".spinup", "__pycache__",
-                                                               ".ci-test-store", "bench"))
+    from tests.regress.harness import scratch_tree
+
+    tree = scratch_tree(scratch / "tree")
     src = tree / "tasks" / "shape" / "colorize.py"
     lines = src.read_text().splitlines(keepends=True)
     at = next(i for i, ln in enumerate(lines) if ln.lstrip().startswith('write_ply(ctx.out / "mesh.ply"'))

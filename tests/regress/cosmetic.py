@@ -17,14 +17,12 @@ import argparse
 import ast
 import json
 import os
-import shutil
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
-IGNORED = (".venv", ".git", "out", ".spinup", "__pycache__", ".ci-test-store", "bench")
 
 
 def edit(src: str) -> str:
@@ -71,12 +69,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--store", type=Path, default=None, help="the store to build into (default: the test store)")
     ap.add_argument("--helper", default=None, metavar="PATH:FUNCTION", help="edit this function's body instead")
     args = ap.parse_args(argv)
-    from tests.regress.harness import default_store
+    from tests.regress.harness import default_store, scratch_tree
 
     store = (args.store or default_store()).absolute()
     with tempfile.TemporaryDirectory(prefix="spinup-cosmetic-") as tmp:
-        tree = Path(tmp) / "tree"
-        shutil.copytree(ROOT, tree, ignore=shutil.ignore_patterns(*IGNORED))
+        tree = scratch_tree(Path(tmp) / "tree")
         if args.helper:
             path, _, name = args.helper.partition(":")
             (tree / path).write_text(edit_body((tree / path).read_text(), name))

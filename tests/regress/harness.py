@@ -32,12 +32,25 @@ BASELINE = Path(__file__).resolve().parent / "baseline.json"
 REPORT = ROOT / "out" / "regress" / "report.json"
 
 
+def cache_dir() -> Path:
+    """The user's spinup cache directory: $XDG_CACHE_HOME/spinup, else ~/.cache/spinup."""
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "spinup"
+
+
 def default_store() -> Path:
     """$SPINUP_TEST_STORE, else the user's cache directory: ~/.cache/spinup/test-store."""
     if os.environ.get("SPINUP_TEST_STORE"):
         return Path(os.environ["SPINUP_TEST_STORE"]).expanduser()
-    cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return cache / "spinup" / "test-store"
+    return cache_dir() / "test-store"
+
+
+def scratch_tree(dest: Path) -> Path:
+    """Copy the project's code, docs and examples (no environment, stores or outputs) to `dest`; return it."""
+    import shutil
+
+    shutil.copytree(ROOT, dest, ignore=shutil.ignore_patterns(".venv", ".git", "out", ".spinup", "__pycache__",
+                                                               ".ci-test-store", "bench"))
+    return dest
 
 
 @dataclass

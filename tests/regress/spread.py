@@ -71,9 +71,11 @@ def variants(seeds: list[int], isas: list[str], threads: list[int]) -> list[Vari
 
 def default_stores() -> Path:
     """$SPINUP_SPREAD_STORES, else ~/.cache/spinup/spread (one store per code path and thread count)."""
+    from tests.regress.harness import cache_dir
+
     if os.environ.get("SPINUP_SPREAD_STORES"):
         return Path(os.environ["SPINUP_SPREAD_STORES"]).expanduser()
-    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "spinup" / "spread"
+    return cache_dir() / "spread"
 
 
 def run_variant(v: Variant, stores: Path, out: Path, untrained: bool = False) -> float:
@@ -103,13 +105,15 @@ def run_variant(v: Variant, stores: Path, out: Path, untrained: bool = False) ->
 
 def load(out: Path) -> dict[str, dict[str, float | None]]:
     """Return {variant name: {metric id: value}} of every finished variant under `out`."""
-    got = {}
-    for rep in sorted(out.glob("*/report.json")):
-        doc = json.loads(rep.read_text())
-        if doc.get("failed_tasks"):
-            raise SystemExit(f"{rep}: tasks failed in this variant; rerun it (`run --again {rep.parent.name}`)")
-        got[rep.parent.name] = {c["id"]: c["new"] for c in doc["checks"]}
-    return got
+    return {rep.parent.name: values(rep) for rep in sorted(out.glob("*/report.json"))}
+
+
+def values(report: Path) -> dict[str, float | None]:
+    """Return {metric id: value} of one harness report; SystemExit when tasks failed in that build."""
+    doc = json.loads(report.read_text())
+    if doc.get("failed_tasks"):
+        raise SystemExit(f"{report}: tasks failed in this build; rerun it (`run --again {report.parent.name}`)")
+    return {c["id"]: c["new"] for c in doc["checks"]}
 
 
 def spread(values: list[float], resolution: float) -> dict[str, float]:
@@ -171,7 +175,8 @@ def write(rows: list[dict], baseline_path: Path, command: str) -> None:
         m["tolerance"] = r["tolerance"]
         m["resolution"] = r["resolution"]
         m["spread"] = {k: r[k] for k in ("n", "mean", "std", "min", "max", "range")} | {"by": r["by"]}
-        m.pop("floor", None), m.pop("floor_why", None)
+        m.pop("floor", None)
+        m.pop("floor_why", None)
         if r["floor"] is not None:
             m["floor"] = r["floor"]
             m["floor_why"] = f"{FLOOR_RULE}: worst {r['min'] if r['better'] == 'higher' else r['max']:.4g}, " \
@@ -215,7 +220,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m tests.regress.spread", description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
     r = sub.add_parser("run", help="build the job once per variant (a variant with a report is skipped)")
-    r.add_argument("--seeds", default="0:5", help="training seeds on the CPU's own kernels (A:B or a,b,c)")
+    r.add_argument("--seeds", default="0:8", help="training seeds on the CPU's own kernels (A:B or a,b,c)")
     r.add_argument("--isa", default="AVX2,AVX,SSE41", help="ONEDNN_MAX_CPU_ISA caps to run at seed 0")
     r.add_argument("--threads", default="2", help="torch thread counts to run at seed 0 (besides 1)")
     r.add_argument("--again", nargs="*", default=[], metavar="VARIANT", help="rerun these variants")
@@ -243,7 +248,7 @@ def main(argv: list[str] | None = None) -> int:
     if not got:
         raise SystemExit(f"no variant reports under {args.out}; run `python -m tests.regress.spread run` first")
     rep = UNTRAINED / "report.json"
-    untrained = {c["id"]: c["new"] for c in json.loads(rep.read_text())["checks"]} if rep.exists() else None
+    untrained = values(rep) if rep.exists() else None
     rows = table(got, json.loads(args.baseline.read_text()), untrained)
     print_table(rows, only_varying=not args.all)
     if args.write:
