@@ -1,7 +1,7 @@
 """Evaluate preparing a photo: segmentation and joints (what `spinup eval prepare` runs).
 
 Target `synthetic`: held-out synthetic photos (tasks.synth.synth_photos, seeds never trained on) per
-drawing kind. One target per real drawing bundled in examples/characters (the char textures
+drawing kind; target `faint`: held-out phone photos of the "faint" kind at 2000 px. One target per real drawing bundled in examples/characters (the char textures
 against their given masks and char_cfg.yaml joints, and char4's original photo against the same
 mapped onto it: photo_mask.png, photo_cfg.yaml). Nothing in this issue was tuned on the real ones.
 
@@ -32,6 +32,9 @@ class Options(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     seeds: Seeds = Field("100000:100096", description="synthetic held-out seeds A:B")
+    faint_seeds: Seeds = Field("400000:400016", description="held-out seeds A:B of the 'faint' kind (phone photos "
+                               "of light strokes, a table beside the sheet, a cast shadow)")
+    faint_resolution: int = Field(2000, ge=96, le=2048, description="long side of the faint photos, pixels")
     chunk: int = Field(100, ge=1, le=1000, description="photos per generator task, count (as keypoint_training, so the held-out photos are shared)")
 
 
@@ -41,6 +44,9 @@ def build(job: Job) -> Graph:
     g = Graph()
     data = synth_chunks(g, job, parse_seeds(opts.seeds), opts.chunk, "heldout", "synth_photos")
     g.target("synthetic", [g.add("eval_prepare", "synthetic", job.params_for("eval_prepare"), data=data)])
+    faint = synth_chunks(g, job, parse_seeds(opts.faint_seeds), opts.chunk, "heldout-faint", "synth_photos",
+                         kinds=["faint"], resolution=opts.faint_resolution)
+    g.target("faint", [g.add("eval_prepare", "faint", job.params_for("eval_prepare"), data=faint)])
     for name, files in REAL.items():
         src = {k: Source(CHARACTERS / f, f"examples/characters/{f}") for k, f in zip(("drawing", "mask", "joints"), files)}
         g.target(name, [g.add("score_prepare", name, job.params_for("score_prepare"), **src)])

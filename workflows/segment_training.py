@@ -21,7 +21,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from spinup.graph import Graph, Source
 from spinup.job import Job
 from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
-from workflows.contour_training import Seeds, split_seeds, synth_chunks
+from workflows.contour_training import Seeds, parse_seeds, split_seeds, synth_chunks
 from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
 
 
@@ -38,6 +38,8 @@ class Options(BaseModel):
 
     train_seeds: Seeds = Field("0:2000", description="training seeds A:B")
     heldout_seeds: Seeds = Field("100000:100096", description="held-out seeds A:B, disjoint from training")
+    faint_seeds: Seeds | None = Field(None, description="more training seeds A:B drawn as the 'faint' kind only "
+                                      "(light strokes, a table beside the sheet, a cast shadow); None: none")
     chunk: int = Field(100, ge=1, le=1000, description="photos per generator task, count")
     real: list[RealCase] = Field([], description="real drawings with given masks; evaluation only")
 
@@ -50,6 +52,9 @@ def build(job: Job) -> Graph:
     train, held = split_seeds(job, opts.train_seeds, opts.heldout_seeds)
     g = Graph()
     data = synth_chunks(g, job, train, opts.chunk, "data", "synth_photos")
+    if opts.faint_seeds:
+        data += synth_chunks(g, job, parse_seeds(opts.faint_seeds), opts.chunk, "data-faint", "synth_photos",
+                             kinds=["faint"])
     heldout = synth_chunks(g, job, held, opts.chunk, "heldout", "synth_photos")
     real = []
     for k, case in enumerate(opts.real):

@@ -2,9 +2,10 @@
 
 `eval_prepare` scores held-out synthetic photos (tasks.synth.synth_photos: exact masks and joints)
 per drawing kind; `score_prepare` scores one real drawing against its given mask and char_cfg
-joints. Both run the pipeline's own functions: `choose_mask` with seg_method "flood" (before
-issue 11) and "ink" (now), then the prepared crop of the "ink" mask, on which the skeleton
-heuristic and the keypoint network estimate the 16 joints. Mask scores are computed with the
+joints. Both run the pipeline's own functions: `choose_mask` with every seg_method ("flood",
+AnimatedDrawings' recipe; "ink", "faint", "net"; and "auto", the default, which picks among them),
+then the prepared crop of the "auto" mask, on which the skeleton heuristic and the keypoint network
+estimate the 16 joints. Mask scores are computed with the
 photo shrunk to the segmentation's working size; joint errors are pixels of the 512² crop.
 """
 
@@ -20,7 +21,7 @@ from spinup.task import Field, Params, TaskContext, task
 if TYPE_CHECKING:
     import numpy as np
 
-SEG_METHODS = ("flood", "ink", "net")
+SEG_METHODS = ("flood", "ink", "faint", "net", "auto")
 JOINT_METHODS = ("skeleton", "net")
 
 
@@ -57,7 +58,13 @@ def score_case(rgb: np.ndarray, truth: np.ndarray, joints: np.ndarray, paper: np
     masks = {}
     for m in SEG_METHODS:
         t0 = time.perf_counter()
-        masks[m], _, row[f"{m}_characters"] = choose_mask(rgb, None, None, PrepareParams(seg_method=m))
+        try:
+            got = choose_mask(rgb, None, None, PrepareParams(seg_method=m))
+            masks[m], row[f"{m}_characters"] = got.mask, got.seen
+            if m == "auto":
+                row["auto_choice"] = got.method
+        except InputError as e:  # auto refused every candidate: scored as an empty mask
+            masks[m], row[f"{m}_characters"], row[f"{m}_error"] = np.zeros(rgb.shape[:2], bool), 0, str(e)
         row[f"{m}_seconds"] = round(time.perf_counter() - t0, 4)
         ms = resize_mask(masks[m], small.shape[:2])
         row[f"{m}_iou"] = round(iou(ms, ts), 5)
@@ -68,7 +75,7 @@ def score_case(rgb: np.ndarray, truth: np.ndarray, joints: np.ndarray, paper: np
         for m in SEG_METHODS:
             row[f"{m}_iou_tight"] = round(iou(resize_mask(masks[m], small.shape[:2]), tight), 5)
     try:
-        prep = prepare_arrays(rgb, masks["ink"], None, p.resolution, p.margin, "skeleton")
+        prep = prepare_arrays(rgb, masks["auto"], None, p.resolution, p.margin, "skeleton")
     except InputError:
         for j in JOINT_METHODS:
             row[f"{j}_pck"], row[f"{j}_px"] = 0.0, float(p.resolution)

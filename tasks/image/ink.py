@@ -20,8 +20,10 @@ RULED_FRAC = 0.5
 # ... within this many degrees of the image's axes (a photo is rarely turned more), in families of this many.
 RULED_TILT = 12.0
 RULED_FAMILY = 3
-# ... with ink along at least this share of its length across the image.
+# ... with ink along at least this share of its length across the sheet.
 RULED_COVER = 0.7
+# A line where a family's spacing predicts one is ruled when ink lies along this share of it.
+LATTICE_COVER = 0.35
 
 
 def local_mean(img: np.ndarray, known: np.ndarray, sigma: float) -> tuple[np.ndarray, np.ndarray]:
@@ -75,13 +77,15 @@ def drop_specks(ink: np.ndarray, min_area: int) -> np.ndarray:
     return keep[lab]
 
 
-def ruled_lines(ink: np.ndarray) -> np.ndarray:
+def ruled_lines(ink: np.ndarray, sheet: np.ndarray | None = None) -> np.ndarray:
     """Find the straight lines of (H, W) bool `ink` that run across most of the sheet (ruled or squared
     paper, a margin); returns their (H, W) bool footprint, less where drawn ink crosses them.
 
     A homography keeps lines straight, so a full-image Hough transform finds them even on a photo
     taken at a slant; a character's straight stroke is rarely that long, and never one of a family
-    of parallels.
+    of parallels. Coverage is measured on the (H, W) bool `sheet` (None: the whole photo), and a
+    family's missing members (lines faded in a shadow, cut by the drawing) are filled in where the
+    ruling's spacing predicts them and some ink lies along them (tasks.image.ink.lattice).
     """
     import cv2
     import numpy as np
@@ -96,29 +100,85 @@ def ruled_lines(ink: np.ndarray) -> np.ndarray:
     tilt = np.degrees(np.minimum(theta % (np.pi / 2), np.pi / 2 - theta % (np.pi / 2)))
     ok = tilt <= RULED_TILT
     deg = np.degrees(theta)
-    near = cv2.dilate(ink.astype(np.uint8), np.ones((3, 3), np.uint8))
-    far = max(h, w) * 2
+    near = cv2.dilate(ink.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
+    on = np.ones((h, w), bool) if sheet is None else sheet
+    kept = []
     for i in np.flatnonzero(ok):
         # A sheet's lines come in families of parallels; a character's long straight stroke stands alone.
         if (ok & (np.abs((deg - deg[i] + 90.0) % 180.0 - 90.0) <= 2.0)).sum() < RULED_FAMILY:
             continue
-        c, s_ = np.cos(theta[i]), np.sin(theta[i])
-        x0, y0 = c * rho[i], s_ * rho[i]
-        t = np.arange(-far, far, 1.0)
-        xs, ys = np.rint(x0 - t * s_).astype(int), np.rint(y0 + t * c).astype(int)
-        inside = (xs >= 0) & (xs < w) & (ys >= 0) & (ys < h)
-        if inside.sum() < votes:
-            continue
+        cover = line_cover(near, on, rho[i], theta[i], votes)
         # Lines through a dense drawing collect votes too; a sheet's line has ink along most of its length.
-        if near[ys[inside], xs[inside]].mean() < RULED_COVER:
-            continue
-        a = (int(round(x0 - far * s_)), int(round(y0 + far * c)))
-        b = (int(round(x0 + far * s_)), int(round(y0 - far * c)))
+        if cover is not None and cover >= RULED_COVER:
+            kept.append((float(rho[i]), float(theta[i])))
+    for r, t in kept + lattice(kept, near, on, votes):
+        c, s_ = np.cos(t), np.sin(t)
+        far = max(h, w) * 2
+        a = (int(round(c * r - far * s_)), int(round(s_ * r + far * c)))
+        b = (int(round(c * r + far * s_)), int(round(s_ * r - far * c)))
         cv2.line(out, a, b, 1, 3)
     line = (out > 0) & ink
     # Where a drawn stroke or fill crosses the line, the ink on either side keeps the crossing.
     rest = cv2.dilate((ink & ~line).astype(np.uint8), np.ones((3, 3), np.uint8), iterations=2) > 0
     return line & ~rest
+
+
+def line_cover(near: np.ndarray, on: np.ndarray, rho: float, theta: float, least: int) -> float | None:
+    """Share of the line (rho, theta)'s pixels on the (H, W) bool `on` region that the (H, W) bool
+    `near` ink covers; None when fewer than `least` of its pixels lie on the region."""
+    import numpy as np
+
+    h, w = near.shape
+    c, s_ = np.cos(theta), np.sin(theta)
+    t = np.arange(-2 * max(h, w), 2 * max(h, w), 1.0)
+    xs, ys = np.rint(c * rho - t * s_).astype(int), np.rint(s_ * rho + t * c).astype(int)
+    inside = (xs >= 0) & (xs < w) & (ys >= 0) & (ys < h)
+    xs, ys = xs[inside], ys[inside]
+    sel = on[ys, xs]
+    if sel.sum() < least:
+        return None
+    return float(near[ys[sel], xs[sel]].mean())
+
+
+def lattice(kept: list[tuple[float, float]], near: np.ndarray, on: np.ndarray, least: int
+            ) -> list[tuple[float, float]]:
+    """The missing members of each family of ruled lines in `kept` [(rho, theta)]: lines interpolated
+    (or extrapolated by one spacing at a time) where the family's median spacing predicts one and
+    the ink covers at least LATTICE_COVER of it."""
+    import numpy as np
+
+    found: list[tuple[float, float]] = []
+    rest = sorted(kept, key=lambda rt: rt[1])
+    while rest:
+        t0 = rest[0][1]
+        fam = [rt for rt in rest if abs((np.degrees(rt[1] - t0) + 90.0) % 180.0 - 90.0) <= 2.0]
+        rest = [rt for rt in rest if rt not in fam]
+        # One line per ruling: Hough votes several (rho, theta) per drawn line.
+        fam.sort()
+        lines: list[tuple[float, float]] = []
+        for r, t in fam:
+            if lines and r - lines[-1][0] < 4.0:
+                continue
+            lines.append((r, t))
+        if len(lines) < 2:
+            continue
+        gaps = np.diff([r for r, _ in lines])
+        step = float(np.median(gaps))
+        if step < 6.0:
+            continue
+        cand = []
+        for (r0, t0_), (r1, t1), g in zip(lines, lines[1:], gaps):
+            n = int(round(g / step))
+            if n >= 2 and abs(g / n - step) < 0.25 * step:
+                cand += [(r0 + (r1 - r0) * k / n, t0_ + (t1 - t0_) * k / n) for k in range(1, n)]
+        for (r, t), sign in ((lines[0], -1), (lines[-1], 1)):
+            for k in range(1, 200):
+                cover = line_cover(near, on, r + sign * k * step, t, least)
+                if cover is None:
+                    break
+                cand.append((r + sign * k * step, t))
+        found += [(r, t) for r, t in cand if (line_cover(near, on, r, t, least) or 0.0) >= LATTICE_COVER]
+    return found
 
 
 def bridge_gaps(ink: np.ndarray, reach: float) -> np.ndarray:

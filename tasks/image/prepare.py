@@ -55,10 +55,13 @@ class PrepareParams(Params):
     seg_offset: float = Field(
         8.0, ge=0.0, le=128.0, description="how much darker than its surroundings ink is, 8-bit levels (darkest channel)"
     )
-    seg_method: Literal["ink", "net", "flood"] = Field(
-        "ink", description="automatic segmentation: 'ink' (classical; edge at the outline's outer edge, pen-lift "
-        "gaps closed), 'net' (the learned net of tasks.image.segment_net, edge snapped the same way) or 'flood' "
-        "(the recipe before issue 11: closed and dilated ink, about 2 px wide); choice, docs/prepare.md")
+    seg_method: Literal["auto", "ink", "faint", "net", "flood"] = Field(
+        "auto", description="automatic segmentation: 'auto' (every method below but flood, the sheet and frames "
+        "rejected, the candidates that agree kept: tasks.image.segment_auto), 'ink' (classical; edge at the "
+        "outline's outer edge, pen-lift gaps closed), 'faint' (as ink, the light flattened and faint strokes "
+        "thresholded against the paper's noise), 'net' (the learned net of tasks.image.segment_net, edge snapped "
+        "the same way) or 'flood' (AnimatedDrawings' recipe: closed and dilated ink, about 2 px wide); choice, "
+        "docs/prepare.md")
     seg_gap: float = Field(
         0.03, ge=0.0, le=0.2, description="widest pen-lift gap drawn shut ('ink'), fraction of the character's size")
     seg_holes: bool = Field(False, description="keep paper-coloured holes of a coloured drawing (between an arm "
@@ -81,18 +84,33 @@ class Prepared:
     joints_method: str = "given"  # given | net | skeleton
 
 
-def choose_mask(
-    rgb: np.ndarray, alpha: np.ndarray | None, given: np.ndarray | None, params: PrepareParams
-) -> tuple[np.ndarray, str, int]:
-    """Pick the (H, W) bool foreground and name its source: a given mask, else translucent alpha, else
-    segmentation of the (H, W, 3) photo; also say how many characters segmentation saw (1 otherwise)."""
+@dataclass(frozen=True)
+class MaskChoice:
+    """The (H, W) bool foreground, its source, how many characters segmentation saw (1 otherwise), the
+    segmentation method that made it ("" when given) and one line per candidate method tried."""
+
+    mask: np.ndarray
+    source: str
+    seen: int = 1
+    method: str = ""
+    candidates: tuple[str, ...] = ()
+
+
+def choose_mask(rgb: np.ndarray, alpha: np.ndarray | None, given: np.ndarray | None, params: PrepareParams
+                ) -> MaskChoice:
+    """Pick the foreground: a given mask, else translucent alpha, else segmentation of the (H, W, 3) photo."""
     from tasks.image.segment import segment, segment_flood
 
     if given is not None:
-        return given, "mask", 1
+        return MaskChoice(given, "mask")
     if alpha is not None and alpha.min() < 255:
-        return alpha > 127, "alpha", 1
+        return MaskChoice(alpha > 127, "alpha")
     p = params
+    if p.seg_method == "auto":
+        from tasks.image.segment_auto import segment_auto
+
+        got = segment_auto(rgb, p.seg_work_size, p.seg_block, p.seg_offset, gap=p.seg_gap, holes=p.seg_holes)
+        return MaskChoice(got.seg.mask, "segmentation", got.seg.characters, got.method, got.report)
     if p.seg_method == "flood":
         seg = segment_flood(rgb, p.seg_work_size, p.seg_block, p.seg_offset)
     elif p.seg_method == "net":
@@ -100,8 +118,9 @@ def choose_mask(
 
         seg = segment_net(rgb)
     else:
-        seg = segment(rgb, p.seg_work_size, p.seg_block, p.seg_offset, gap=p.seg_gap, holes=p.seg_holes)
-    return seg.mask, "segmentation", seg.characters
+        seg = segment(rgb, p.seg_work_size, p.seg_block, p.seg_offset, gap=p.seg_gap, holes=p.seg_holes,
+                      faint=p.seg_method == "faint")
+    return MaskChoice(seg.mask, "segmentation", seg.characters, p.seg_method)
 
 
 def check_segmentation(fg: np.ndarray) -> None:
@@ -205,7 +224,8 @@ def prepare(
     elif joints is not None:  # any other joint tree (tasks.common.joint_tree): a quadruped, a six-armed bug, ...
         tree = read_tree(joints, (w, h), "joints")
         xy = tree_array(tree)
-    fg, source, seen = choose_mask(rgb, alpha, given, params)
+    got = choose_mask(rgb, alpha, given, params)
+    fg, source, seen = got.mask, got.source, got.seen
     if source == "segmentation":
         check_segmentation(fg)
     if seen > 1:
@@ -219,6 +239,8 @@ def prepare(
     if alpha is not None and alpha.min() < 255:
         rgb = composite_over_white(rgb, alpha)
     prep = prepare_arrays(rgb, fg, xy, params.resolution, params.margin, params.joints_model)
+    if prep.estimated:
+        warn_body_plan(ctx, prep)
     write_png(ctx.out / "drawing.png", prep.drawing)
     write_png(ctx.out / "mask.png", prep.mask)
     if tree is None:
@@ -229,8 +251,24 @@ def prepare(
         drawn = draw_tree(draw_outline(prep.drawing, prep.mask, (255, 170, 0), 2), tree.names, tree.parents,
                           prep.joints, max(2, prep.drawing.shape[0] // 128))
     doc["characters_seen"] = seen
+    if got.method:
+        doc["segmentation"] = {"method": got.method, "candidates": list(got.candidates)}
     (ctx.out / "joints.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
     write_png(ctx.out / "overlay.png", drawn)
+
+
+def warn_body_plan(ctx: TaskContext, prep: Prepared) -> None:
+    """Warn when estimated joints were fitted to a drawing that does not look like a biped."""
+    import numpy as np
+
+    from tasks.image.body_plan import not_a_biped
+
+    seen = not_a_biped(prep.mask, prep.confidence)
+    if seen:
+        conf = 1.0 if prep.confidence is None else float(np.mean(prep.confidence))
+        ctx.warn(f"drawing: this does not look like a biped ({'; '.join(seen)}); a biped skeleton was fitted "
+                 f"anyway (mean confidence {conf:.2f}, see overlay.png): give its joints as a char_cfg.yaml "
+                 "(`joints = \"...\"`), or a joint tree with a retarget config for other bodies (docs/non-bipeds.md)")
 
 
 def tree_document(prep: Prepared, tree, source_size: tuple[int, int], mask_source: str) -> dict:

@@ -136,18 +136,23 @@ def colour_distance(rgb: np.ndarray, paper: np.ndarray) -> np.ndarray:
     return np.abs(rgb.astype(np.float32) - paper).max(axis=2)
 
 
-def coloured(rgb: np.ndarray, ink: np.ndarray, sigma: float) -> np.ndarray:
+def coloured(rgb: np.ndarray, ink: np.ndarray, sigma: float, sheet: np.ndarray | None = None) -> np.ndarray:
     """Mark the pixels off the (H, W) bool ink of an (H, W, 3) photo whose colour is not the paper's
     (fills, crayon), specks dropped; (H, W) bool.
 
-    The paper is what the border's flood reaches around the (H, W) bool ink; estimated twice, the
-    second time without the pixels the first estimate called coloured (a fill the flood leaked into).
+    The paper is what the border's flood reaches around the (H, W) bool ink, on the (H, W) bool
+    `sheet` only (None: everywhere; a table beside it is no paper); estimated twice, the second time
+    without the pixels the first estimate called coloured (a fill the flood leaked into).
     """
     from tasks.image.ink import drop_specks, local_mean
 
     paper = ~fill_from_border(ink)
+    if sheet is not None:
+        paper &= sheet
     for _ in range(2):
         col = colour_distance(rgb, local_mean(rgb, paper, sigma)[0]) > COLOUR_DELTA
+        if sheet is not None:
+            col &= sheet
         paper = paper & ~col
     return drop_specks(col & ~ink, max(8, round(2e-4 * ink.size)))
 
@@ -210,28 +215,34 @@ def segment_flood(rgb: np.ndarray, work_size: int = 1000, block: int = 51, offse
 
 
 def segment(rgb: np.ndarray, work_size: int = 1000, block: int = 51, offset: float = 8.0, close: int = 1,
-            gap: float = 0.03, holes: bool = False) -> Segmentation:
+            gap: float = 0.03, holes: bool = False, faint: bool = False) -> Segmentation:
     """Segment the character in an (H, W, 3) uint8 RGB photo of a drawing on paper.
 
     `work_size`: long side the photo is shrunk to first, pixels (never enlarged); `block`: adaptive
     threshold window, pixels at the working size; `offset`: how much darker than the window's mean
     ink is, 8-bit levels; `close`: 3x3 closing iterations joining broken strokes; `gap`: the widest
     pen-lift gap closed, fraction of the character's longer side; `holes`: keep paper holes of a
-    coloured drawing out of the mask.
+    coloured drawing out of the mask; `faint`: find the ink by flattening the light and a hysteresis
+    threshold against the paper's noise (tasks.image.sheet) instead of the adaptive threshold.
+    Either way ink is looked for on the sheet only, when a table shows beside it.
     """
     import cv2
     import numpy as np
 
     from tasks.common.raster import mask_box, resize_mask
     from tasks.image.ink import bridge_gaps, ruled_lines, snap_edge
+    from tasks.image.sheet import faint_ink, find_sheet, flatten, inner_sheet
 
     small = shrink(rgb, work_size)
-    ink = ink_map(small, block, offset)
-    ink &= ~ruled_lines(ink)
+    sheet = find_sheet(small)
+    inner = inner_sheet(sheet)
+    ink = faint_ink(flatten(small.min(axis=2), sheet), inner) if faint else ink_map(small, block, offset)
+    ink &= inner
+    ink &= ~ruled_lines(ink, None if sheet.all() else inner)
     if close:
         ink = cv2.morphologyEx(ink.astype(np.uint8), cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8),
                                iterations=close) > 0
-    ink |= coloured(small, ink, COLOUR_SIGMA * max(ink.shape))
+    ink |= coloured(small, ink, COLOUR_SIGMA * max(ink.shape), None if sheet.all() else inner)
     fg = fill_from_border(ink)
     first = pick_component(fg)[0]
     if first.any():

@@ -29,7 +29,7 @@ if TYPE_CHECKING:
     import numpy as np
 
 # Long side the photos are shrunk to when loaded (views are cut from this), pixels.
-LOAD_SIDE = 384
+LOAD_SIDE = 640
 
 
 class TrainSegmentParams(Params):

@@ -1,4 +1,4 @@
-"""Draw one procedural biped (tasks.synth.biped_model) as a character layer of a photo, in one of five kinds.
+"""Draw one procedural biped (tasks.synth.biped_model) as a character layer of a photo, in one of six kinds.
 
 A `Layer` is what a drawing does to the paper under it: (h, w, 3) transmission T in [0, 1] (paper x T
 is the drawn sheet: colouring and strokes only multiply the paper, see contour_strokes.stroke_sheet),
@@ -8,7 +8,9 @@ half-way between the shoulders and the hips, hands at the wrists, feet at the an
 
 Kinds: filled (coloured + outline, as synth_bipeds), outline (paper inside, pen-lift gaps, single-line
 antennae/whiskers/fingers), partial (some parts coloured), scribble (zig-zag crayon hatching that
-overshoots the outline), pencil (faint grainy grey outline, little colour).
+overshoots the outline), pencil (faint grainy grey outline, little colour), faint (a light-blue
+ballpoint, pink or light-grey pencil line, thin and half-transparent, as phone photos of children's
+drawings show them).
 """
 
 from __future__ import annotations
@@ -240,12 +242,12 @@ def draw_biped(seed: int, kind: str, rng, box: tuple[float, float], render_max: 
     head_r = float(max(head.size[0], head.size[1]) * R / view.fit.side)
     joints = ad_joints(sk, hc)
     style = sample_style(rng, R)
-    if kind != "pencil":  # a photo must show the outline: no hair-thin lines, pencils pressed hard
+    if kind not in ("pencil", "faint"):  # a photo must show the outline: no hair-thin lines, pencils pressed hard
         style = dataclasses.replace(style, width=max(style.width, 1.5 * R / 512, min_width),
                                     opacity=max(style.opacity, 0.85 if style.medium == "pencil" else 0.0))
     meta: dict[str, Any] = {"pose": pose, "bridges": bridges, "render_px": R}
     lines = pen_lines(part, {int(q.part): q.name for q in prims}, sil, rng,
-                      0.9 if kind in ("outline", "pencil", "partial") else 0.7) & ~edges
+                      0.9 if kind in ("outline", "pencil", "partial", "faint") else 0.7) & ~edges
     base = np.full(sil.shape + (3,), 255.0, np.float32)
     if kind == "filled":
         alb = albedo
@@ -269,7 +271,13 @@ def draw_biped(seed: int, kind: str, rng, box: tuple[float, float], render_max: 
             on = np.isin(part, keep)
             alb[on] = pale[on].astype(np.uint8)
             style = dataclasses.replace(style, fill="crayon")
-    if kind in ("outline", "pencil", "scribble", "partial"):
+    if kind == "faint":
+        style = faint_style(rng, style, R)
+        if rng.random() < 0.3:  # a pale colour on one part
+            ids = np.unique(part[part > 0])
+            on = part == int(rng.choice(ids))
+            alb[on] = (albedo.astype(np.float32) * 0.35 + 165.0)[on].astype(np.uint8)
+    if kind in ("outline", "pencil", "scribble", "partial", "faint"):
         ink = np.array(style.color, np.uint8)
         alb = alb.copy()
         alb[interior] = ink  # mouths and doodles stay drawn lines
@@ -294,3 +302,23 @@ def draw_biped(seed: int, kind: str, rng, box: tuple[float, float], render_max: 
     meta.update(kind=kind, style=style.meta(), stroke={"thickness_px": round(style.width, 4),
                                                       "color": list(style.color), "medium": style.medium})
     return Layer(trans, sheet.mask | scr_foot, joints, meta)
+
+
+# Faint media of phone photos (light-blue ballpoint, pink or light-grey pencil): RGB ranges, low .. high.
+FAINT_INKS = {
+    "ballpoint": ((95, 140, 200), (165, 195, 245)),
+    "pink_pencil": ((205, 120, 150), (245, 180, 205)),
+    "grey_pencil": ((135, 135, 140), (185, 185, 190)),
+}
+
+
+def faint_style(rng, style, R: int):
+    """Restyle `style` as a faint stroke: a light ballpoint or coloured pencil, thin, half-transparent."""
+    import numpy as np
+
+    medium = list(FAINT_INKS)[int(rng.integers(len(FAINT_INKS)))]
+    lo, hi = (np.array(v) for v in FAINT_INKS[medium])
+    colour = tuple(int(c) for c in np.rint(lo + rng.random() * (hi - lo)))
+    return dataclasses.replace(style, medium="marker" if medium == "ballpoint" else "pencil", color=colour,
+                               width=float(rng.uniform(0.7, 1.8) * R / 512 + 0.4), own_color=False,
+                               opacity=float(rng.uniform(0.55, 0.9)), gaps=0.0)

@@ -131,8 +131,10 @@ def _shadow(cv2, np, rng, W: int, H: int, k: float) -> tuple[np.ndarray, dict]:
     return m * depth, {"shape": what, "depth": depth, "blur_px": sigma, "at": [float(cx), float(cy)]}
 
 
-def photograph(rng, img: np.ndarray, k: float, effects: bool) -> tuple[np.ndarray, dict]:
-    """Light, shadow, blur, sensor noise and JPEG on an (H, W, 3) float32 0-255 photo; returns uint8 and meta."""
+def photograph(rng, img: np.ndarray, k: float, effects: bool, harsh: bool = False) -> tuple[np.ndarray, dict]:
+    """Light, shadow, blur, sensor noise and JPEG on an (H, W, 3) float32 0-255 photo; returns uint8 and meta.
+
+    `harsh`: a phone photo under a lamp: a steeper light gradient and always a cast shadow."""
     import cv2
     import numpy as np
 
@@ -143,7 +145,7 @@ def photograph(rng, img: np.ndarray, k: float, effects: bool) -> tuple[np.ndarra
     yy, xx = np.mgrid[0:H, 0:W].astype(np.float32)
     u, v = (xx - W / 2) / max(W, H), (yy - H / 2) / max(W, H)
     ang = rng.uniform(0, 2 * np.pi)
-    grad = float(rng.uniform(0.0, 0.25))
+    grad = float(rng.uniform(0.15, 0.35) if harsh else rng.uniform(0.0, 0.25))
     t = np.cos(ang) * u + np.sin(ang) * v
     t = (t - t.min()) / (t.max() - t.min() + 1e-9)
     vig = float(rng.uniform(0.0, 0.25))
@@ -151,7 +153,7 @@ def photograph(rng, img: np.ndarray, k: float, effects: bool) -> tuple[np.ndarra
     exposure = float(rng.uniform(0.82, 1.04))
     light = np.maximum(light / light.max(), 0.65) * exposure
     meta["lighting"] = {"gradient": grad, "angle_deg": float(np.degrees(ang)), "vignette": vig, "exposure": exposure}
-    if rng.random() < 0.3:
+    if harsh or rng.random() < 0.3:
         sh, meta["shadow"] = _shadow(cv2, np, rng, W, H, k)
         light = light * (1.0 - sh)
     tint = np.array([1.0, 1.0, 1.0]) + rng.uniform(-0.04, 0.04) * np.array([1.0, 0.1, -1.0])  # warm .. cool
@@ -189,3 +191,59 @@ def warp(img: np.ndarray, M: np.ndarray, size: tuple[int, int], border: float) -
 
     return cv2.warpPerspective(img, M, size, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
                                borderValue=(border,) * 4)
+
+
+# Tables a sheet lies on: RGB ranges, low .. high (wood, a dark desk, a light desk nearly as bright as paper).
+TABLES = {"wood": ((105, 65, 35), (185, 135, 95)), "dark": ((40, 40, 45), (105, 100, 100)),
+          "light": ((170, 170, 165), (215, 212, 205))}
+
+
+def table_edge(rng, size: tuple[int, int], k: float) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Show the table beyond the sheet's edge on one side or two adjacent sides of a (W, H) photo.
+
+    Returns the (H, W) float32 table coverage 0..1 (anti-aliased, the sheet's edge a tilted line
+    4-14 % in from the border), the (H, W, 3) float32 0-255 table (wood grain or a plain desk, a
+    pen lying on it in 60 %, the sheet's own thin shadow along its edge) and meta."""
+    import cv2
+    import numpy as np
+
+    W, H = size
+    first = int(rng.integers(4))
+    sides = [first] if rng.random() < 0.6 else [first, (first + 1) % 4]
+    yy, xx = np.mgrid[0:H, 0:W].astype(np.float32)
+    inside = np.full((H, W), np.inf, np.float32)  # distance into the sheet, pixels
+    edges = []
+    for side in sides:
+        span = H if side in (0, 2) else W
+        depth = float(rng.uniform(0.04, 0.14) * span)
+        tilt = float(np.radians(rng.uniform(-5, 5)))
+        nx, ny = [(-np.sin(tilt), np.cos(tilt)), (-np.cos(tilt), -np.sin(tilt)),
+                  (np.sin(tilt), -np.cos(tilt)), (np.cos(tilt), np.sin(tilt))][side]  # normal into the sheet
+        ox, oy = [(W / 2, depth), (W - depth, H / 2), (W / 2, H - depth), (depth, H / 2)][side]
+        inside = np.minimum(inside, (xx - ox) * nx + (yy - oy) * ny)
+        edges.append({"side": ["top", "right", "bottom", "left"][side], "depth_px": depth,
+                      "tilt_deg": float(np.degrees(tilt))})
+    cover = np.clip(0.5 - inside, 0.0, 1.0)
+    kind = list(TABLES)[int(rng.integers(len(TABLES)))]
+    lo, hi = (np.array(v, np.float32) for v in TABLES[kind])
+    base = lo + rng.random() * (hi - lo)
+    grain = cv2.GaussianBlur(rng.normal(0, 1, (H, W)).astype(np.float32), (0, 0), 2.0 * k)
+    if kind == "wood":
+        ang = rng.uniform(0, np.pi)
+        grain = grain * 0.5 + np.sin((np.cos(ang) * xx + np.sin(ang) * yy) / (6.0 * k)
+                                     + 3.0 * cv2.GaussianBlur(grain, (0, 0), 8.0 * k))
+    table = base * (1.0 + 0.06 * grain[:, :, None])
+    if rng.random() < 0.6:  # a pen on the table
+        pen = np.zeros((H, W), np.float32)
+        ang, length = rng.uniform(0, np.pi), rng.uniform(0.2, 0.4) * max(W, H)
+        cx, cy = xx[cover > 0.5], yy[cover > 0.5]
+        i = int(rng.integers(len(cx)))
+        d = np.array([np.cos(ang), np.sin(ang)]) * length / 2
+        p0, p1 = np.array([cx[i], cy[i]]) - d, np.array([cx[i], cy[i]]) + d
+        cv2.line(pen, tuple(int(v) for v in p0), tuple(int(v) for v in p1), 1.0, max(int(rng.uniform(5, 9) * k), 2))
+        colour = np.array([(30, 30, 35), (25, 40, 120), (150, 25, 30)][int(rng.integers(3))], np.float32)
+        table = table * (1 - pen[:, :, None]) + colour * pen[:, :, None]
+    # The sheet's thickness casts a thin dark line on the table along its edge.
+    rim = np.clip(1.0 + inside / float(rng.uniform(2.0, 6.0) * k), 0.0, 1.0) * (inside < 0)
+    table = table * (1.0 - float(rng.uniform(0.2, 0.5)) * rim[:, :, None])
+    return cover, table.astype(np.float32), _round({"table": kind, "edges": edges})

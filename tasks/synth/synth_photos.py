@@ -35,7 +35,9 @@ if TYPE_CHECKING:
     import numpy as np
 
 KINDS = ("filled", "outline", "partial", "stick", "scribble", "pencil")
-Kind = Literal["filled", "outline", "partial", "stick", "scribble", "pencil"]
+# "faint" (light strokes on a sheet lying on a table, its edge in view, under a cast shadow) is asked for by
+# name: it is not among the defaults, so the default seeds keep their kinds and their cached photos.
+Kind = Literal["filled", "outline", "partial", "stick", "scribble", "pencil", "faint"]
 ASPECTS = ((4, 3), (4, 3), (3, 4), (3, 4), (1, 1), (9, 16))  # (W, H) ratios; 9:16 = portrait phone photo
 VERSION = 1
 
@@ -178,7 +180,7 @@ def photo_one(out: Path, seed: int, p: SynthPhotosParams) -> None:
     import yaml
 
     from tasks.common.joints import JOINT_NAMES, PARENTS
-    from tasks.synth.photo_effects import camera, paper, photograph, warp
+    from tasks.synth.photo_effects import camera, paper, photograph, table_edge, warp
 
     out.mkdir(parents=True, exist_ok=True)
     kind = p.kinds[seed % len(p.kinds)]
@@ -191,9 +193,14 @@ def photo_one(out: Path, seed: int, p: SynthPhotosParams) -> None:
     sheet, pmeta = paper(_rng(seed, 3), (sh, sw), k, p.effects)
     frac = float(r0.uniform(0.32, 0.78))
     layer = sized_character(seed, kind, 4, frac, (W, H), p.render_max)
-    Mt = place(np, _rng(seed, 5), layer, M, (W, H), frac, tries=40)
-    if Mt is None:  # cannot happen for sane sizes: shrink until it fits
-        Mt = place(np, _rng(seed, 5), layer, M, (W, H), 0.3, tries=200)
+    table = table_edge(_rng(seed, 9), (W, H), k) if kind == "faint" and p.effects else None
+    off = None if table is None else cv2.dilate((table[0] > 0).astype(np.uint8), np.ones((3, 3), np.uint8),
+                                                 iterations=max(int(0.02 * max(W, H)), 2)) > 0
+    Mt = place(np, _rng(seed, 5), layer, M, (W, H), frac, avoid=off, tries=40)
+    for shrunk in (0.8, 0.6, 0.45, 0.3):  # it did not fit (beside a table's edge): smaller, until it does
+        if Mt is not None:
+            break
+        Mt = place(np, _rng(seed, 5), layer, M, (W, H), frac * shrunk, avoid=off, tries=200)
     trans, mask = warp_layer(np, layer, Mt, (W, H))
     img = warp(sheet, M, (W, H), 250.0) * trans
     chars, second = 1, None
@@ -203,12 +210,17 @@ def photo_one(out: Path, seed: int, p: SynthPhotosParams) -> None:
         f2 = frac * float(r2.uniform(0.35, 0.6))
         lay2 = sized_character(seed, kind2, 7, f2, (W, H), p.render_max, spec_seed=10_000_019 + seed)
         avoid = cv2.dilate(mask.astype(np.uint8), np.ones((3, 3), np.uint8), iterations=max(int(6 * k), 2)) > 0
+        avoid = avoid if off is None else avoid | off
         M2 = place(np, r2, lay2, M, (W, H), f2, avoid=avoid)
         if M2 is not None:
             t2, m2 = warp_layer(np, lay2, M2, (W, H))
             img = img * t2
             chars, second = 2, {"kind": kind2, "height_fraction": round(f2, 4), "pose": lay2.meta.get("pose")}
-    photo, emeta = photograph(_rng(seed, 8), img, k, p.effects)
+    if table is not None:
+        img = img * (1.0 - table[0][:, :, None]) + table[1] * table[0][:, :, None]
+    photo, emeta = photograph(_rng(seed, 8), img, k, p.effects, harsh=kind == "faint")
+    if table is not None:
+        emeta["table"] = table[2]
     xy = _apply(np, Mt, [layer.joints[n] for n in JOINT_NAMES])
     joints = {n: [round(float(x), 3), round(float(y), 3)] for n, (x, y) in zip(JOINT_NAMES, xy)}
     far = cv2.dilate(mask.astype(np.uint8), np.ones((3, 3), np.uint8), iterations=max(int(8 * k), 2)) == 0

@@ -1,0 +1,194 @@
+"""Choose a segmentation among several methods, and never return the page (seg_method = "auto").
+
+Candidates, made in this order (each a tasks.image.segment.Segmentation at the photo's size):
+
+- "ink": tasks.image.segment.segment, the classical method (adaptive threshold), on the sheet;
+- "net": tasks.image.segment_net.segment_net, the learned network;
+- "faint": segment(..., faint=True): the light flattened first, strokes found by hysteresis against
+  the paper's noise (tasks.image.sheet); made only when the first two do not agree.
+
+**The gate** (`silly`) rejects a candidate that shows no character: empty or specks (under
+MIN_SHARE of the photo), covering most of the sheet (over MAX_SHEET_SHARE), following the paper's
+rectangle (it fills RECT_FILL of its rotated bounding box and covers RECT_SHARE of the photo), a
+frame of the page (its filled outline covers FRAME_FILL of the photo while the mask itself covers
+less than half of that), touching all four of the photo's borders, a straight line (over
+MAX_ELONGATION times longer than wide: a pen, a ruler), or one of MANY_MARKS or more alike marks (a
+page of text). A photo whose median level is under PAPER_LEVEL shows no paper at all.
+
+**The score** among the candidates that pass is agreement: a candidate's IoU with the other passing
+candidates, best first. Two candidates agree when their IoU is at least AGREE_IOU; the first of an
+agreeing pair in PREFERENCE order wins (ink's and faint's edges are the ink's own; the network's are
+coarser). When no two agree, the network wins if it passed (it was trained on faint strokes,
+tables and shadows, which is where the classical methods break), else the classical candidate
+whose outline is most closed: the largest share of its edge on ink. When nothing passes,
+`segment_auto` raises InputError naming what each method saw.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from spinup.errors import InputError
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from tasks.image.segment import Segmentation
+
+# Gate: a mask under this share of the photo is specks ...
+MIN_SHARE = 0.0005
+# ... over this share of the sheet is the sheet ...
+MAX_SHEET_SHARE = 0.6
+# ... filling this much of its rotated bounding box while covering this share of the photo is the paper ...
+RECT_FILL, RECT_SHARE = 0.9, 0.2
+# ... and an outline filled over this share of the photo, the mask itself under half that, is a frame.
+FRAME_FILL = 0.5
+# ... a mask this many times longer than wide is a pen, a ruler or an edge ...
+MAX_ELONGATION = 8.0
+# ... and a method that saw this many alike marks saw text or a pattern.
+MANY_MARKS = 8
+# A photo whose median darkest channel is under this shows no paper (a table, a wall), 8-bit levels.
+PAPER_LEVEL = 90
+# Candidates agree at this IoU.
+AGREE_IOU = 0.75
+PREFERENCE = ("ink", "faint", "net")
+
+
+@dataclass(frozen=True)
+class Choice:
+    """The kept segmentation, its method, and one line per candidate (what was seen, kept or why not)."""
+
+    seg: Segmentation
+    method: str
+    report: tuple[str, ...]
+
+
+def silly(mask: np.ndarray, sheet_share: float = 1.0, seen: int = 1) -> str | None:
+    """Say why an (H, W) bool candidate mask shows no character, or None when it may be one.
+
+    `sheet_share`: the sheet's share of the photo (1.0 when no table shows); `seen`: how many
+    characters the method saw (a page of text shows dozens of alike marks)."""
+    import cv2
+    import numpy as np
+
+    if seen >= MANY_MARKS:
+        return f"{seen} alike marks (a page of text or a pattern, not one drawing)"
+    share = float(mask.mean())
+    if share < MIN_SHARE:
+        return f"{'nothing' if share == 0 else 'specks'} ({100 * share:.2f} % of the photo)"
+    if share > MAX_SHEET_SHARE * sheet_share:
+        return f"most of the sheet ({100 * share / sheet_share:.0f} %)"
+    edges = sum(bool(e.any()) for e in (mask[0], mask[-1], mask[:, 0], mask[:, -1]))
+    if edges == 4:
+        return f"a region touching {edges} borders of the photo"
+    pts = cv2.findNonZero(mask.astype(np.uint8))
+    (_, _), (rw, rh), _ = cv2.minAreaRect(pts)
+    if max(rw, rh) > MAX_ELONGATION * max(min(rw, rh), 1.0):
+        return f"a straight line {max(rw, rh):.0f} px long (a pen, a ruler, the paper's edge)"
+    if share >= RECT_SHARE and mask.sum() >= RECT_FILL * rw * rh:
+        return f"the paper's rectangle ({100 * share:.0f} % of the photo, {100 * mask.sum() / (rw * rh):.0f} % of its box)"
+    filled = float(filled_outline(mask).mean())
+    if filled >= FRAME_FILL and share < 0.5 * filled:
+        return f"a frame of the page (its outline encloses {100 * filled:.0f} % of the photo)"
+    return None
+
+
+def filled_outline(mask: np.ndarray) -> np.ndarray:
+    """Fill every hole of an (H, W) bool mask; (H, W) bool."""
+    import cv2
+    import numpy as np
+
+    cs, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    out = np.zeros(mask.shape, np.uint8)
+    cv2.drawContours(out, cs, -1, 1, -1)
+    return out > 0
+
+
+def iou(a: np.ndarray, b: np.ndarray) -> float:
+    """Intersection over union of two (H, W) bool masks (1.0 when both are empty)."""
+    union = int((a | b).sum())
+    return float((a & b).sum()) / union if union else 1.0
+
+
+def closure(rgb: np.ndarray, mask: np.ndarray) -> float:
+    """Share of an (H, W) bool mask's edge pixels darker than the paper just outside (on an outline)."""
+    import cv2
+    import numpy as np
+
+    from tasks.image.ink import local_mean
+
+    m8 = mask.astype(np.uint8)
+    edge = mask & (cv2.erode(m8, np.ones((3, 3), np.uint8)) == 0)
+    if not edge.any():
+        return 0.0
+    dark = rgb.min(axis=2).astype(np.float32)
+    outside = cv2.dilate(m8, np.ones((3, 3), np.uint8), iterations=3) == 0
+    paper = local_mean(dark, outside, 4.0)[0]
+    return float(((paper - dark) > 6.0)[edge].mean())
+
+
+def pick(cands: dict[str, Segmentation], why: dict[str, str | None], rgb: np.ndarray | None = None
+         ) -> tuple[str | None, str]:
+    """Name the candidate to keep among those `why` lets pass (None if none), and how it was picked."""
+    ok = [n for n in PREFERENCE if n in cands and why.get(n) is None]
+    if not ok:
+        return None, "nothing passed"
+    for a in ok:
+        for b in ok:
+            if a != b and iou(cands[a].mask, cands[b].mask) >= AGREE_IOU:
+                return a, f"agrees with {b}"
+    if "net" in ok:
+        return "net", "no two agree; the network"
+    if rgb is None or len(ok) == 1:
+        return ok[0], "the only one" if len(ok) == 1 else "first"
+    best = max(ok, key=lambda n: closure(rgb, cands[n].mask))
+    return best, "no two agree; the most closed outline"
+
+
+def describe(name: str, seg: Segmentation, why: str | None) -> str:
+    """One line for the report: method, what its mask covers, and the gate's verdict."""
+    return f"{name}: {100 * float(seg.mask.mean()):.2f} % of the photo" + (f", rejected: {why}" if why else "")
+
+
+def segment_auto(rgb: np.ndarray, work_size: int = 1000, block: int = 51, offset: float = 8.0, gap: float = 0.03,
+                 holes: bool = False, weights=None) -> Choice:
+    """Segment an (H, W, 3) uint8 photo with every candidate method and keep one (module docstring).
+
+    Raises InputError when no candidate passes the gate."""
+    import numpy as np
+
+    from tasks.image.segment import segment, shrink
+    from tasks.image.segment_net import segment_net
+    from tasks.image.sheet import find_sheet
+
+    small = shrink(rgb, work_size)
+    sheet_share = float(find_sheet(small).mean())
+    paper = float(np.median(small.min(axis=2)))
+    if paper < PAPER_LEVEL:
+        h, w = rgb.shape[:2]
+        raise InputError(f"drawing: could not find a character on a sheet in the {w}x{h} photo (no paper: its "
+                         f"median level is {paper:.0f} of 255); expected one drawing on light paper: give its mask "
+                         "with `mask = \"...\"` (0/255 PNG, the photo's size)")
+    cands: dict[str, Segmentation] = {}
+    why: dict[str, str | None] = {}
+
+    def add(name: str, seg: Segmentation) -> None:
+        cands[name], why[name] = seg, silly(seg.mask, sheet_share, seg.characters)
+
+    add("ink", segment(rgb, work_size, block, offset, gap=gap, holes=holes))
+    add("net", segment_net(rgb, weights))
+    ok = [n for n in cands if why[n] is None]
+    if len(ok) < 2 or iou(cands["ink"].mask, cands["net"].mask) < AGREE_IOU:
+        add("faint", segment(rgb, work_size, block, offset, gap=gap, holes=holes, faint=True))
+    crowd = max(c.characters for c in cands.values())
+    if crowd >= MANY_MARKS:  # text or a pattern: no method's region is one drawing
+        why = {n: w or f"the sheet holds {crowd} alike marks (text or a pattern)" for n, w in why.items()}
+    name, how = pick(cands, why, rgb)
+    report = tuple(describe(n, cands[n], why[n]) for n in cands)
+    if name is None:
+        h, w = rgb.shape[:2]
+        raise InputError(f"drawing: could not find a character on the sheet of the {w}x{h} photo "
+                         f"({'; '.join(report)}); expected one drawing on paper: give its mask with "
+                         f"`mask = \"...\"` (0/255 PNG, the photo's size)")
+    return Choice(cands[name], name, report + (f"kept {name}: {how}",))
