@@ -12,7 +12,7 @@ import sys
 import time
 from pathlib import Path
 
-from spinup.errors import SpinupError, UsageError
+from spinup.errors import SpinupError, UsageError, shown
 
 
 def _plugins(argv: list[str]) -> list:
@@ -86,6 +86,11 @@ def _parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     return p
 
 
+def _path(p) -> str:
+    """Return a path as the terminal may show it: control characters (ANSI escapes) escaped."""
+    return shown(str(p), 400)
+
+
 def open_store(args):  # -> store.Store
     """Open the store the command line names (--store, else $SPINUP_STORE, else ./.spinup)."""
     from store import Store
@@ -114,8 +119,10 @@ def cmd_make(args) -> int:
             console.close()
             executor.close()
     if args.report:
+        from store.outfiles import write_file
+
         args.report.parent.mkdir(parents=True, exist_ok=True)
-        args.report.write_text(json.dumps(runs.report(done), indent=1))
+        write_file(args.report, json.dumps(runs.report(done), indent=1))
     print(summary(done, time.perf_counter() - t0))
     failed = [o for o in done.values() if o.status == "failed"]
     if failed:
@@ -152,7 +159,7 @@ def cmd_export(args) -> int:
     from spinup import runs
 
     written, missing = runs.export(runs.load(args.job, args.targets), open_store(args), args.dest)
-    print(f"exported {len(written)} files to {args.dest}")
+    print(f"exported {len(written)} files to {_path(args.dest)}")
     for node in missing:
         print(f"not built: {node.task} ({node.target}); run spinup make first")
     return 0
@@ -164,7 +171,7 @@ def cmd_report(args) -> int:
 
     page, rows = write_report(runs.load(args.job, args.targets), open_store(args), args.dest)
     missing = sum(not r.built for r in rows)
-    print(f"report: {page} ({len(rows)} tasks, {len(rows) - missing} built" + (f", {missing} not built yet)" if missing else ")"))
+    print(f"report: {_path(page)} ({len(rows)} tasks, {len(rows) - missing} built" + (f", {missing} not built yet)" if missing else ")"))
     return 0
 
 
@@ -173,27 +180,37 @@ def cmd_store(args) -> int:
 
     store = open_store(args)
     if not store.exists():
-        raise UsageError(f"no store at {store.root}")
+        raise UsageError(f"no store at {_path(store.root)}")
+    wait = lambda: print(f"waiting for the store lock on {_path(store.root)}: a make (or another store command) "  # noqa: E731
+                         "holds it", flush=True)
     if args.store_cmd == "verify":
-        rep = maintenance.verify(store)
+        rep = maintenance.verify(store, on_wait=wait)
         for d in rep.corrupt_objects:
-            print(f"corrupt object {d} (moved to {store.objects.quarantine_dir / d})")
+            print(f"corrupt object {d} (not a readable file with that digest; moved to quarantine)")
         for e in rep.broken_entries:
             print(f"dropped result {e}")
+        for r in rep.damaged_refs:
+            print(f"damaged run record {r}: store gc refuses to run until the job's make rewrites it")
         print(f"checked {rep.objects_checked} objects, {rep.entries_checked} results: "
-              + ("ok" if rep.ok else f"{len(rep.corrupt_objects)} corrupt objects, {len(rep.broken_entries)} broken results"))
+              + ("ok" if rep.ok else f"{len(rep.corrupt_objects)} corrupt objects, {len(rep.broken_entries)} broken "
+                 f"results, {len(rep.damaged_refs)} damaged run records"))
         return 0 if rep.ok else 1
     if args.store_cmd == "gc":
-        with store.session_lock(exclusive=True):
+        with store.session_lock(exclusive=True, on_wait=wait):
             rep = maintenance.gc(store, dry_run=args.dry_run)
         verb = "would remove" if args.dry_run else "removed"
+        for key in rep.damaged:
+            print(f"{verb} damaged result {key} (unreadable or malformed entry)")
         print(f"{verb} {len(rep.entries)} results, {len(rep.objects)} objects, {len(rep.logs)} logs, "
               f"{rep.bytes / 1e6:.1f} MB")
         return 0
-    rows = maintenance.du(store)
+    damaged: list[str] = []
+    rows = maintenance.du(store, damaged)
     print(f"{'task':<44}{'results':>8}{'MB':>10}{'unique MB':>11}")
     for task, n, size, uniq in rows:
-        print(f"{task:<44}{n:>8}{size / 1e6:>10.2f}{uniq / 1e6:>11.2f}")
+        print(f"{shown(task, 43):<44}{n:>8}{size / 1e6:>10.2f}{uniq / 1e6:>11.2f}")
+    for key in damaged:
+        print(f"damaged result {key} (unreadable or malformed entry; not counted): store verify drops it")
     return 0
 
 
@@ -216,7 +233,7 @@ def main(argv: list[str] | None = None) -> int:
             import traceback
 
             traceback.print_exc()
-        print(f"error: {e}", file=sys.stderr)
+        print(f"error: {shown(str(e), 2000)}", file=sys.stderr)  # a backstop: messages bound what they echo
         return e.exit_code
     except BrokenPipeError:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
@@ -227,7 +244,7 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as e:  # noqa: BLE001 - a bug in spinup itself: one line unless --verbose
         if args.verbose:
             raise
-        print(f"error: internal error {type(e).__name__}: {e} (rerun with --verbose for the traceback)",
+        print(f"error: internal error {type(e).__name__}: {shown(str(e), 400)} (rerun with --verbose for the traceback)",
               file=sys.stderr)
         return 1
 

@@ -7,6 +7,7 @@ import sys
 from collections import Counter
 from typing import Any, TextIO
 
+from spinup.errors import shown
 from spinup.scheduler import Outcome
 
 LABEL = {"start": "start", "ran": "ran", "cached": "cached", "failed": "FAILED", "skipped": "skipped",
@@ -19,7 +20,7 @@ def event_line(ev: dict[str, Any]) -> str:
     secs = f"{ev['seconds']:7.2f}s" if ev.get("event") in ("ran", "failed") else ""
     line = f"{LABEL.get(ev['event'], ev['event']):<9} {ev['task']:<22} {ev['target']:<20} {key:<8} {secs}".rstrip()
     if ev.get("event") == "failed":
-        line += f"\n          {ev.get('error')}  (log: {ev.get('log')})"
+        line += f"\n          {shown(str(ev.get('error')), 400)}  (log: {ev.get('log')})"
     elif ev.get("event") == "skipped" and ev.get("error"):
         line += f"  ({ev['error']})"
     return line
@@ -39,6 +40,9 @@ class Console:
         if ev["event"] == "progress":
             if (ev["task"], ev["target"]) not in self._finished:  # late events of a finished task
                 self._bar(ev)
+            return
+        if ev["event"] == "notice":
+            self._print(ev["message"])
             return
         if ev["event"] == "warning":
             self._print(f"{'warning':<9} {ev['task']:<22} {ev['target']:<20} {ev['message']}")

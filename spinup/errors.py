@@ -4,19 +4,21 @@
     ├── UsageError              bad command line: unknown target, bad flag value (exit 2)
     ├── JobError                a job file that does not parse or validate (names file and key)
     ├── InputError              bad user data: unreadable image, wrong mask size, bad joints, bad BVH
+    │   └── StaleInputError     a source file's bytes differ from the digest its key was made with
     ├── StoreError              the artifact store cannot be used as asked
     │   └── CorruptObjectError  an object whose bytes no longer match its digest
     └── TaskError               a task failed while running (names its log file)
 
-Library code raises these; only the CLI prints and exits. The root and the store's two live in
+Library code raises these; only the CLI prints and exits. Every message that echoes user data (a
+value, a path, a token) passes it through `shown`, which bounds it and escapes control characters. The root and the store's two live in
 `store.errors` (the bottom layer) and are re-exported here.
 """
 
 from __future__ import annotations
 
-from store.errors import CorruptObjectError, SpinupError, StoreError
+from store.errors import CorruptObjectError, SpinupError, StoreError, shown
 
-__all__ = ["SpinupError", "UsageError", "JobError", "InputError", "StoreError", "CorruptObjectError", "TaskError"]
+__all__ = ["shown", "SpinupError", "UsageError", "JobError", "InputError", "StaleInputError", "StoreError", "CorruptObjectError", "TaskError"]
 
 
 class UsageError(SpinupError):
@@ -31,6 +33,11 @@ class JobError(SpinupError):
 
 class InputError(SpinupError):
     """User-supplied data (image, mask, joints, motion) is unreadable or inconsistent."""
+
+
+class StaleInputError(InputError):
+    """A source file no longer hashes to the digest its task key was computed from (a stale stat-cache
+    row, or an edit during the build): the scheduler re-hashes it and plans the task again."""
 
 
 class TaskError(SpinupError):

@@ -155,9 +155,8 @@ def write_report(loaded, store, dest: Path) -> tuple[Path, list[Row]]:
     """Write `dest/index.html` (and the files it shows) for the loaded job; return its path and rows."""
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
+    from store.outfiles import write_file
+
     rows = collect(loaded, store, dest)
-    page = dest / "index.html"
-    tmp = dest / "index.html.part"
-    tmp.write_text(render_html(loaded.job.path, rows), encoding="utf-8")
-    tmp.replace(page)
+    page = write_file(dest / "index.html", render_html(loaded.job.path, rows))  # atomic, never through a symlink
     return page, rows

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
-from spinup.errors import StoreError
+from spinup.errors import CorruptObjectError, StoreError, shown
 from spinup.graph import Graph, Node
 from spinup.job import Job, load_job, workflow_module
 from spinup.scheduler import Outcome, Planner, Scheduler
@@ -68,7 +68,9 @@ def make(loaded: Loaded, store: Store, executor, on_event: Callable[[dict[str, A
     if pin:
         store.actions._ref_name(pin)  # a bad --pin fails before anything runs
     store.init()
-    with store.session_lock():
+    waiting = {"event": "notice", "message": f"waiting for the store lock on {shown(str(store.root))}: another "
+               "spinup (store gc or verify) holds it"}
+    with store.session_lock(on_wait=lambda: on_event(waiting)):
         done = Scheduler(store, executor, on_event, keep_going=keep_going).run(loaded.nodes)
         _record(store, loaded, done, pin)
     return done
@@ -186,8 +188,12 @@ def export(loaded: Loaded, store: Store, dest: Path) -> tuple[list[Path], list[N
             missing.append(node)
             continue
         prefix = f"{node.target}/{node.task}"
-        store.objects.materialize({f"{prefix}/{rel}": m for rel, m in o.outputs["entries"].items()}, dest,
-                                  link=False)
+        try:
+            store.objects.materialize({f"{prefix}/{rel}": m for rel, m in o.outputs["entries"].items()}, dest,
+                                      link=False)
+        except CorruptObjectError:  # quarantined by materialize: not built any more, the next make rebuilds it
+            missing.append(node)
+            continue
         written.extend(dest / prefix / rel for rel in o.outputs["entries"])
         written.extend(_readable_copies(loaded, node, dest / prefix, dest))
     return written, missing

@@ -112,6 +112,7 @@ class Scheduler:
         """Build `nodes` (in dependency order); return every node's outcome."""
         done: dict[str, Outcome] = {}
         self._submitted: dict[str, Outcome] = {}
+        self._retried: set[str] = set()
         waiting = list(nodes)
         running: dict[cf.Future, tuple[Node, float]] = {}
         stop = False
@@ -125,6 +126,10 @@ class Scheduler:
                     self.on_event(ev)
                 for fut in finished:
                     node, _t0 = running.pop(fut)
+                    again = self._retry(node, fut, done)
+                    if again:
+                        waiting = again + waiting
+                        continue
                     out = self._collect(node, fut, done)
                     stop = stop or (out.status == "failed" and not self.keep_going)
         finally:
@@ -165,6 +170,29 @@ class Scheduler:
                 running[self.executor.submit(spec)] = (node, time.perf_counter())
                 self._submitted[node.id] = Outcome(node, "pending", key, params=params, inputs=digests)
         return still
+
+    def _retry(self, node: Node, fut: cf.Future, done: dict[str, Outcome]) -> list[Node]:
+        """Return the nodes to plan again when `node` failed on a stale source or a corrupt (now
+        quarantined) upstream object: its sources are re-hashed, upstream results no longer served
+        are rebuilt, then `node` runs. Once per node, so damage that keeps coming back still fails."""
+        try:
+            res = fut.result()
+        except Exception:  # noqa: BLE001 - _collect reports a lost worker
+            return []
+        if res.get("status") != "failed" or not res.get("retry") or node.id in self._retried:
+            return []
+        self._retried.add(node.id)
+        self._submitted.pop(node.id, None)
+        for inp in node.inputs.values():
+            if isinstance(inp, Source):
+                self.store.stats.forget(inp.path)
+        again = []
+        for up in node.upstream():
+            o = done.get(up.id)
+            if o is not None and o.key and self.store.actions.get(o.key) is None:
+                del done[up.id]
+                again.append(up)
+        return again + [node]
 
     def _collect(self, node: Node, fut: cf.Future, done: dict[str, Outcome]) -> Outcome:
         pending = self._submitted.pop(node.id)

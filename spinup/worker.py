@@ -19,7 +19,7 @@ import uuid
 from pathlib import Path
 from typing import Any, Callable
 
-from spinup.errors import InputError, SpinupError, TaskError
+from spinup.errors import CorruptObjectError, InputError, SpinupError, StaleInputError, TaskError
 from spinup.task import TaskContext, get_task
 from store import Store
 
@@ -57,13 +57,19 @@ def _stage_inputs(store: Store, spec: dict[str, Any], in_dir: Path) -> dict[str,
             paths[name] = None
         elif inp["kind"] == "file":
             digest = inp["digest"]
+            # The user's file must still hash to the digest in the key: a stale stat-cache row (or an
+            # edit during the build) is re-hashed and re-planned by the scheduler, never served.
+            from store.objects import hash_file
+
+            if hash_file(Path(inp["path"]))[0] != digest:
+                raise StaleInputError(f"{inp['role']}: {inp['path']} no longer matches the digest its key was made with")
             # Every object handed to a task is re-hashed first (as materialize does for trees): an
             # ingested drawing that rotted in place is quarantined and ingested again from the user's file.
             if not store.objects.is_intact(digest, os.stat(inp["path"]).st_size) or not store.objects.verify(digest):
                 store.objects.quarantine(digest)
                 digest, _ = store.objects.put_file(Path(inp["path"]))
             if digest != inp["digest"]:
-                raise InputError(f"{inp['role']}: {inp['path']} changed while the build was running; run make again")
+                raise StaleInputError(f"{inp['role']}: {inp['path']} changed while it was being copied")
             dest = in_dir / f"{name}{Path(inp['path']).suffix.lower()}"
             dest.parent.mkdir(parents=True, exist_ok=True)
             os.link(store.objects.path(digest), dest)
@@ -121,8 +127,10 @@ def execute(spec: dict[str, Any], emit: Callable[[dict[str, Any]], None] | None 
                 traceback.print_exc(file=f)
             user = isinstance(e, SpinupError) and not isinstance(e, TaskError)
             msg = str(e).splitlines()[0] if str(e) else type(e).__name__
+            # retry: an input was stale or corrupt (now quarantined); the scheduler re-plans the task once
             return {"status": "failed", "key": key, "error": msg, "error_type": type(e).__name__,
-                    "user_error": user, "log": str(log_path), "seconds": time.perf_counter() - t0}
+                    "user_error": user, "log": str(log_path), "seconds": time.perf_counter() - t0,
+                    "retry": isinstance(e, (StaleInputError, CorruptObjectError))}
         finally:
             shutil.rmtree(work, ignore_errors=True)
 

@@ -74,6 +74,7 @@ class Store:
     def exists(self) -> bool:
         return (self.root / "FORMAT").exists()
 
-    def session_lock(self, exclusive: bool = False):
-        """Shared lock held by every make; gc takes it exclusively so it never races a build."""
-        return flock(self.root / "locks" / "store.lock", shared=not exclusive)
+    def session_lock(self, exclusive: bool = False, on_wait=None):
+        """Shared lock held by every make; gc and verify take it exclusively so they never race a build.
+        `on_wait()` is called once when the lock is still busy after a second."""
+        return flock(self.root / "locks" / "store.lock", shared=not exclusive, on_wait=on_wait)

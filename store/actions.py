@@ -19,13 +19,14 @@ import json
 import os
 import re
 import tempfile
+import time
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
-from store.errors import CorruptObjectError, StoreError
+from store.errors import CorruptObjectError, StoreError, shown
 from store.objects import ObjectStore, canonical_json, check_entries, fsync_dir, is_digest, make_dirs
 
-REF_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+REF_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")  # always fullmatch: "$" would let a trailing newline in
 
 
 def write_atomic(path: Path, data: bytes, tmp_dir: Path) -> None:
@@ -41,21 +42,43 @@ def write_atomic(path: Path, data: bytes, tmp_dir: Path) -> None:
     fsync_dir(path.parent)
 
 
+WAIT_NOTICE_S = 1.0  # a lock still busy after this long is announced through `on_wait`
+
+
 @contextlib.contextmanager
-def flock(path: Path, *, shared: bool = False, blocking: bool = True) -> Iterator[bool]:
-    """Hold an advisory lock on `path` for the block; yields False if non-blocking and busy."""
+def flock(path: Path, *, shared: bool = False, blocking: bool = True,
+          on_wait: Callable[[], None] | None = None) -> Iterator[bool]:
+    """Hold an advisory lock on `path` for the block; yields False if non-blocking and busy. A blocking
+    wait still going after WAIT_NOTICE_S calls `on_wait` once (so a make behind a gc says why it waits)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
     try:
         mode = fcntl.LOCK_SH if shared else fcntl.LOCK_EX
         try:
-            fcntl.flock(fd, mode | (0 if blocking else fcntl.LOCK_NB))
+            fcntl.flock(fd, mode | fcntl.LOCK_NB)
         except BlockingIOError:
-            yield False
-            return
+            if not blocking:
+                yield False
+                return
+            _wait(fd, mode, on_wait)
         yield True
     finally:
         os.close(fd)  # closing releases the lock, as does the death of the process
+
+
+def _wait(fd: int, mode: int, on_wait: Callable[[], None] | None) -> None:
+    """Block until `fd` is locked in `mode`, calling `on_wait` once if that takes over WAIT_NOTICE_S."""
+    deadline = time.monotonic() + WAIT_NOTICE_S
+    while on_wait is not None and time.monotonic() < deadline:
+        time.sleep(0.05)
+        try:
+            fcntl.flock(fd, mode | fcntl.LOCK_NB)
+            return
+        except BlockingIOError:
+            pass
+    if on_wait is not None:
+        on_wait()
+    fcntl.flock(fd, mode)
 
 
 class ActionCache:
@@ -72,7 +95,7 @@ class ActionCache:
     @staticmethod
     def _key(key: str) -> str:
         if not isinstance(key, str) or not is_digest(key):
-            raise StoreError(f"{key!r} is not a task key")
+            raise StoreError(f"{shown(key)} is not a task key")
         return key
 
     def entry_path(self, key: str) -> Path:
@@ -89,7 +112,7 @@ class ActionCache:
         """Return the raw entry for `key`, or None when absent or unreadable."""
         try:
             return json.loads(self.entry_path(key).read_bytes())
-        except (FileNotFoundError, ValueError):
+        except (OSError, ValueError):  # missing, unreadable (EIO, EACCES, a folder) or not JSON: no entry
             return None
 
     def get(self, key: str) -> dict[str, Any] | None:
@@ -147,8 +170,8 @@ class ActionCache:
     # -- references -----------------------------------------------------------------------------
     @staticmethod
     def _ref_name(name: str) -> str:
-        if not isinstance(name, str) or not REF_NAME.match(name):
-            raise StoreError(f"run or pin name {name!r}: expected letters, digits, '_', '.' and '-' only")
+        if not isinstance(name, str) or REF_NAME.fullmatch(name) is None:
+            raise StoreError(f"run or pin name {shown(name)}: expected letters, digits, '_', '.' and '-' only")
         return name
 
     def ref_lock(self, kind: str, name: str):
@@ -156,24 +179,48 @@ class ActionCache:
         return flock(self.locks / f"ref-{kind}-{self._ref_name(name)}.lock")
 
     def read_ref(self, kind: str, name: str) -> dict[str, Any] | None:
-        self._ref_name(name)
+        """Return reference `name` of `kind`, or None when it is absent or damaged (see `check_ref`)."""
         try:
-            return json.loads((self.refs / kind / f"{name}.json").read_bytes())
-        except (FileNotFoundError, ValueError):
+            return self.check_ref(kind, name)
+        except (FileNotFoundError, CorruptObjectError):
             return None
+
+    def check_ref(self, kind: str, name: str) -> dict[str, Any]:
+        """Return reference `name` of `kind`; FileNotFoundError when absent, CorruptObjectError (saying
+        why) when it is unreadable or not a run record: JSON of {"nodes": {node id: task key}}."""
+        self._ref_name(name)
+        path = self.refs / kind / f"{name}.json"
+        try:
+            with open(os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK), "rb") as f:
+                doc = json.loads(f.read())
+        except FileNotFoundError:
+            raise
+        except OSError as e:
+            raise CorruptObjectError(f"unreadable ({e.strerror or e})") from None
+        except ValueError:
+            raise CorruptObjectError("not valid JSON") from None
+        nodes = doc.get("nodes") if isinstance(doc, dict) else None
+        if not isinstance(nodes, dict) or not all(isinstance(k, str) and is_digest(v) for k, v in nodes.items()):
+            raise CorruptObjectError("not a run record (expected {\"nodes\": {node: task key}})")
+        return doc
 
     def write_ref(self, kind: str, name: str, doc: dict[str, Any]) -> None:
         self._ref_name(name)
         write_atomic(self.refs / kind / f"{name}.json", canonical_json(doc), self.objects.tmp)
 
-    def iter_refs(self) -> Iterator[tuple[str, str, dict[str, Any]]]:
-        """Yield (kind, name, document) for every run and pin reference."""
+    def iter_refs(self, damaged: list[str] | None = None) -> Iterator[tuple[str, str, dict[str, Any]]]:
+        """Yield (kind, name, document) for every run and pin reference; each damaged one is appended
+        to `damaged` as "refs/KIND/NAME.json (why)" instead (gc refuses to run while there is any)."""
         for kind in ("runs", "pins"):
             d = self.refs / kind
-            if d.exists():
+            if d.is_dir():
                 for p in sorted(d.glob("*.json")):
-                    if not REF_NAME.match(p.stem):
+                    if REF_NAME.fullmatch(p.stem) is None:
                         continue
-                    doc = self.read_ref(kind, p.stem)
-                    if isinstance(doc, dict):
-                        yield kind, p.stem, doc
+                    try:
+                        yield kind, p.stem, self.check_ref(kind, p.stem)
+                    except FileNotFoundError:
+                        continue
+                    except CorruptObjectError as e:
+                        if damaged is not None:
+                            damaged.append(f"refs/{kind}/{shown(p.name)} ({e})")

@@ -11,39 +11,45 @@ from collections import defaultdict
 from dataclasses import dataclass, field
 
 from store import Store
-from store.objects import hash_file, is_digest
+from store.errors import StoreError, shown
+from store.objects import is_digest
 
-TMP_NAME = re.compile(r"^(obj-|meta-|run-[0-9a-f]{12}-[0-9a-f]{8}$)")  # what ObjectStore/worker create in tmp/
+# What ObjectStore/worker create in tmp/ (always fullmatch: "$" would let a trailing newline in).
+TMP_NAME = re.compile(r"(obj-|meta-).*|run-[0-9a-f]{12}-[0-9a-f]{8}", re.S)
 
 
 @dataclass
 class VerifyReport:
-    """What `verify` found: corrupt objects, broken entries (both quarantined or dropped)."""
+    """What `verify` found: corrupt objects, broken entries (both quarantined or dropped), damaged run
+    records (reported, left in place: gc refuses to run until they are rewritten or removed)."""
 
     objects_checked: int = 0
     entries_checked: int = 0
     corrupt_objects: list[str] = field(default_factory=list)
     broken_entries: list[str] = field(default_factory=list)
+    damaged_refs: list[str] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
-        return not self.corrupt_objects and not self.broken_entries
+        return not self.corrupt_objects and not self.broken_entries and not self.damaged_refs
 
 
-def verify(store: Store) -> VerifyReport:
+def verify(store: Store, on_wait=None) -> VerifyReport:
     """Re-hash every object; quarantine mismatches and drop entries that reference them.
 
-    Holds the store lock exclusively, as gc does: it never races a make or a gc."""
-    with store.session_lock(exclusive=True):
+    Holds the store lock exclusively, as gc does: it never races a make or a gc (`on_wait()` is
+    called once if the lock is still busy after a second)."""
+    with store.session_lock(exclusive=True, on_wait=on_wait):
         return _verify(store)
 
 
 def _verify(store: Store) -> VerifyReport:
     rep = VerifyReport()
     bad: set[str] = set()
-    for digest in list(store.objects.iter_digests()):
+    for digest in list(store.objects.iter_digests(any_kind=True)):
         rep.objects_checked += 1
-        if hash_file(store.objects.path(digest))[0] != digest:
+        # anything but a readable regular file with the right digest (a symlink, a folder, EIO, EACCES)
+        if not store.objects.verify(digest):
             store.objects.quarantine(digest)
             rep.corrupt_objects.append(digest)
             bad.add(digest)
@@ -56,11 +62,13 @@ def _verify(store: Store) -> VerifyReport:
             continue
         out = entry["outputs"]
         digests = [out["manifest"], *(m["digest"] for m in out["entries"].values())]
-        missing = [d for d in digests if not store.objects.path(d).exists()]
+        missing = [d for d in digests if not store.objects.path(d).is_file()]
         if missing:
             reason = "corrupt" if set(missing) & bad else "missing"
-            rep.broken_entries.append(f"{key} ({entry.get('task')} {entry.get('target')}: {reason} object {missing[0]})")
+            rep.broken_entries.append(f"{key} ({shown(entry.get('task'))} {shown(entry.get('target'))}: "
+                                      f"{reason} object {missing[0]})")
             store.actions.drop(key)
+    list(store.actions.iter_refs(rep.damaged_refs))
     return rep
 
 
@@ -69,6 +77,7 @@ class GcReport:
     """What `gc` removed (or would remove, on a dry run)."""
 
     entries: list[str] = field(default_factory=list)
+    damaged: list[str] = field(default_factory=list)  # entries of `entries` dropped as unreadable or malformed
     objects: list[str] = field(default_factory=list)
     logs: list[str] = field(default_factory=list)
     locks: list[str] = field(default_factory=list)
@@ -76,9 +85,16 @@ class GcReport:
 
 
 def _live_keys(store: Store) -> set[str]:
+    """Return the task keys every run record and pin keeps; refuse (naming it) a damaged record, whose
+    results would otherwise all look unreferenced."""
     keys: set[str] = set()
-    for _kind, _name, doc in store.actions.iter_refs():
-        keys.update(doc.get("nodes", {}).values())
+    damaged: list[str] = []
+    for _kind, _name, doc in store.actions.iter_refs(damaged):
+        keys.update(doc["nodes"].values())
+    if damaged:
+        raise StoreError(f"run record {damaged[0]} is damaged" + (f" (and {len(damaged) - 1} more)" if damaged[1:] else "")
+                         + "; gc deletes nothing while a run record cannot be read: run `spinup make` of its job "
+                         "to rewrite it, or delete the file to let its results go")
     return keys
 
 
@@ -89,9 +105,7 @@ def gc(store: Store, *, dry_run: bool = False, tmp_age_s: float = 3600.0) -> GcR
     logs and locks named by a task key, and temp files with the store's own prefixes; anything else
     found in the folder is left alone. Call with the store lock held exclusively (`spinup store gc`)."""
     if not store.exists():
-        from store.errors import StoreError
-
-        raise StoreError(f"no store at {store.root} (no FORMAT file): gc deletes nothing there")
+        raise StoreError(f"no store at {shown(str(store.root))} (no FORMAT file): gc deletes nothing there")
     rep = GcReport()
     live = _live_keys(store)
     keep: set[str] = set()
@@ -105,12 +119,14 @@ def gc(store: Store, *, dry_run: bool = False, tmp_age_s: float = 3600.0) -> GcR
                 keep.update(d if isinstance(d, list) else [d] if d else [])
             continue
         rep.entries.append(key)
+        if not store.actions.valid(key, entry):
+            rep.damaged.append(key)
         if not dry_run:
             store.actions.drop(key)
     for digest in list(store.objects.iter_digests()):
         if digest not in keep:
             rep.objects.append(digest)
-            rep.bytes += store.objects.path(digest).stat().st_size
+            rep.bytes += store.objects.path(digest).lstat().st_size
             if not dry_run:
                 store.objects.remove(digest)
     if store.actions.logs.exists():
@@ -123,7 +139,7 @@ def gc(store: Store, *, dry_run: bool = False, tmp_age_s: float = 3600.0) -> GcR
     if not dry_run and store.objects.tmp.exists():
         cutoff = time.time() - tmp_age_s
         for p in store.objects.tmp.iterdir():
-            if TMP_NAME.match(p.name) and not p.is_symlink() and p.lstat().st_mtime < cutoff:
+            if TMP_NAME.fullmatch(p.name) and not p.is_symlink() and p.lstat().st_mtime < cutoff:
                 shutil.rmtree(p) if p.is_dir() else p.unlink()
     if store.actions.locks.exists():
         for lock in sorted(store.actions.locks.glob("*.lock")):
@@ -147,17 +163,20 @@ def _unused(lock) -> bool:
         os.close(fd)
 
 
-def du(store: Store) -> list[tuple[str, int, int, int]]:
-    """Return rows (task, entries, bytes, unique bytes) of object sizes per task, largest first."""
+def du(store: Store, damaged: list[str] | None = None) -> list[tuple[str, int, int, int]]:
+    """Return rows (task, entries, bytes, unique bytes) of object sizes per task, largest first; the
+    key of each unreadable or malformed entry is appended to `damaged` (`store verify` drops them)."""
     sizes: dict[str, int] = {}
     owners: dict[str, set[str]] = defaultdict(set)
     count: dict[str, int] = defaultdict(int)
     total: dict[str, int] = defaultdict(int)
     for key in store.actions.iter_keys():
         entry = store.actions.read(key)
-        if entry is None:
+        if not store.actions.valid(key, entry):
+            if damaged is not None:
+                damaged.append(key)
             continue
-        task = entry.get("task", "?")
+        task = str(entry.get("task", "?"))
         count[task] += 1
         for m in entry["outputs"]["entries"].values():
             sizes[m["digest"]] = m["size"]
@@ -169,7 +188,7 @@ def du(store: Store) -> list[tuple[str, int, int, int]]:
             unique[next(iter(tasks))] += sizes[digest]
     rows = [(t, count[t], total[t], unique[t]) for t in count]
     referenced = set(sizes)
-    orphan = sum(store.objects.path(d).stat().st_size for d in store.objects.iter_digests() if d not in referenced)
+    orphan = sum(store.objects.path(d).lstat().st_size for d in store.objects.iter_digests() if d not in referenced)
     if orphan:
         rows.append(("(unreferenced: inputs, manifests, leftovers)", 0, orphan, orphan))
     return sorted(rows, key=lambda r: -r[2])

@@ -12,22 +12,24 @@ kernel stamps with the current time) is visible to a plain ``stat`` without re-h
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import re
-import shutil
+import stat
 import tempfile
 from pathlib import Path
 from typing import Iterator, Mapping
 
 import xxhash
 
-from store.errors import CorruptObjectError, StoreError
+from store.errors import CorruptObjectError, StoreError, shown
+from store.outfiles import check_relpath, write_inside  # noqa: F401  (re-exported: the store's own writer)
 
 CHUNK = 8 << 20
 SEALED_MTIME_NS = 1_000_000_000  # 1970-01-01T00:00:01Z: no ordinary write produces it
 Manifest = dict[str, dict[str, int | str]]  # relpath -> {"digest": hex, "size": bytes}
-DIGEST_RE = re.compile(r"^[0-9a-f]{32}$")
+DIGEST_RE = re.compile(r"[0-9a-f]{32}")  # always fullmatch: "$" would let a trailing newline in
 
 
 def current_umask() -> int:
@@ -55,15 +57,7 @@ def object_mode(source_mode: int | None = None) -> int:
 
 def is_digest(name: str) -> bool:
     """True when `name` has the shape of an object name (32 lower-case hex digits)."""
-    return bool(DIGEST_RE.match(name))
-
-
-def check_relpath(rel: object) -> str:
-    """Return `rel` if it is a safe relative POSIX path inside a folder, else raise CorruptObjectError."""
-    if (not isinstance(rel, str) or not rel or "\0" in rel or "\\" in rel or rel.startswith("/")
-            or any(part in ("", ".", "..") for part in rel.split("/"))):
-        raise CorruptObjectError(f"manifest entry {rel!r} is not a plain relative path")
-    return rel
+    return isinstance(name, str) and DIGEST_RE.fullmatch(name) is not None
 
 
 def check_entries(entries: object) -> Manifest:
@@ -83,11 +77,15 @@ def hash_bytes(data: bytes) -> str:
     return xxhash.xxh3_128_hexdigest(data)
 
 
-def hash_file(path: Path) -> tuple[str, int]:
-    """Return (xxh3-128 hex digest, size in bytes) of the file at `path`, streamed."""
+def hash_file(path: Path, *, follow: bool = True) -> tuple[str, int]:
+    """Return (xxh3-128 hex digest, size in bytes) of the file at `path`, streamed; with `follow`
+    False, anything but a regular file (a symlink, a folder, a FIFO) raises OSError unread."""
     h = xxhash.xxh3_128()
     size = 0
-    with open(path, "rb", buffering=0) as f:
+    flags = os.O_RDONLY | (0 if follow else os.O_NOFOLLOW | os.O_NONBLOCK)
+    with open(os.open(path, flags), "rb", buffering=0) as f:
+        if not follow and not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
+            raise IsADirectoryError(errno.EISDIR, "not a regular file", str(path))
         buf = bytearray(CHUNK)
         view = memoryview(buf)
         while n := f.readinto(buf):
@@ -125,58 +123,6 @@ def make_dirs(path: Path) -> None:
         fsync_dir(d.parent)
 
 
-def _open_dir_nofollow(root: Path, parts: list[str], create: bool) -> int:
-    """Open root/parts... as a directory fd without following any symlink below `root`."""
-    fd = os.open(root, os.O_RDONLY | os.O_DIRECTORY)
-    try:
-        for part in parts:
-            if create:
-                try:
-                    os.mkdir(part, 0o777, dir_fd=fd)
-                except FileExistsError:
-                    pass
-            try:
-                nfd = os.open(part, os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW, dir_fd=fd)
-            except OSError as e:
-                raise StoreError(f"{root}: refusing to write through {part!r}, which is a symlink or not a "
-                                 f"folder ({e.strerror})") from None
-            os.close(fd)
-            fd = nfd
-        return fd
-    except BaseException:
-        os.close(fd)
-        raise
-
-
-def write_inside(root: Path, rel: str, src: Path, *, link: bool) -> Path:
-    """Place a hard link to (or an atomic copy of) `src` at root/rel, never outside `root` and never
-    through a symlink found under it; an existing file (or symlink) at root/rel is replaced."""
-    check_relpath(rel)
-    root.mkdir(parents=True, exist_ok=True)
-    *dirs, name = rel.split("/")
-    dfd = _open_dir_nofollow(root, dirs, create=True)
-    try:
-        tmp = f".{name}.spinup-{os.getpid()}-{os.urandom(4).hex()}"
-        if link:
-            os.link(src, tmp, dst_dir_fd=dfd)
-        else:
-            out = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o666, dir_fd=dfd)
-            try:
-                with open(src, "rb") as fin, os.fdopen(out, "wb", closefd=False) as fout:
-                    shutil.copyfileobj(fin, fout, CHUNK)
-                    fout.flush()
-                    os.fsync(out)
-            except BaseException:
-                os.close(out)
-                os.unlink(tmp, dir_fd=dfd)
-                raise
-            os.close(out)
-        os.replace(tmp, name, src_dir_fd=dfd, dst_dir_fd=dfd)
-    finally:
-        os.close(dfd)
-    return root / rel
-
-
 class ObjectStore:
     """Content-addressed files under ``<root>/objects`` with atomic, crash-safe publishing."""
 
@@ -193,17 +139,18 @@ class ObjectStore:
     def is_intact(self, digest: str, size: int) -> bool:
         """Tell cheaply whether `digest` exists, has `size` bytes and was not written since sealing."""
         try:
-            st = os.stat(self.path(digest))
-        except FileNotFoundError:
+            st = os.lstat(self.path(digest))
+        except OSError:
             return False
-        return st.st_size == size and st.st_mtime_ns == SEALED_MTIME_NS
+        return stat.S_ISREG(st.st_mode) and st.st_size == size and st.st_mtime_ns == SEALED_MTIME_NS
 
     def verify(self, digest: str) -> bool:
-        """Re-hash object `digest`; True when its bytes still match its name."""
-        p = self.path(digest)
-        if not p.exists():
+        """Re-hash object `digest`; True when it is a regular file (not a symlink, not a folder) whose
+        bytes still match its name. An unreadable object (EIO, EACCES) is corrupt, not an error."""
+        try:
+            return hash_file(self.path(digest), follow=False)[0] == digest
+        except OSError:
             return False
-        return hash_file(p)[0] == digest
 
     def _seal(self, tmp_path: Path, digest: str, source_mode: int | None = None) -> Path:
         """Move a complete temp file into place as object `digest` (atomic, durable)."""
@@ -211,6 +158,8 @@ class ObjectStore:
         if self.is_intact(digest, tmp_path.stat().st_size):
             tmp_path.unlink()
             return dest
+        if os.path.lexists(dest) and not (dest.is_file() and not dest.is_symlink()):
+            self.quarantine(digest)  # a folder or symlink in its place: out of the way, or replace() fails for good
         make_dirs(dest.parent)
         os.chmod(tmp_path, object_mode(source_mode))
         os.utime(tmp_path, ns=(SEALED_MTIME_NS, SEALED_MTIME_NS))
@@ -256,9 +205,16 @@ class ObjectStore:
     def read_bytes(self, digest: str) -> bytes:
         """Return the bytes of object `digest`, checking them against the name."""
         try:
-            data = self.path(digest).read_bytes()
+            with open(os.open(self.path(digest), os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK), "rb") as f:
+                if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
+                    raise IsADirectoryError(errno.EISDIR, "not a regular file")
+                data = f.read()
         except FileNotFoundError:
             raise CorruptObjectError(f"object {digest} is missing from the store") from None
+        except OSError as e:
+            self.quarantine(digest)
+            raise CorruptObjectError(f"object {digest} is unreadable ({e.strerror or e}): moved to quarantine; "
+                                     "run make again to rebuild it") from None
         if hash_bytes(data) != digest:
             raise CorruptObjectError(f"object {digest} is corrupt: its bytes hash to {hash_bytes(data)}")
         return data
@@ -298,28 +254,33 @@ class ObjectStore:
             digest = str(meta["digest"])
             if not self.verify(digest):
                 self.quarantine(digest)
-                raise CorruptObjectError(f"object {digest} ({rel}) is missing or corrupt")
+                raise CorruptObjectError(f"object {digest} ({shown(rel)}) is missing, unreadable or corrupt: moved to "
+                                         "quarantine; run make again to rebuild it")
             write_inside(dest, rel, self.path(digest), link=link)
 
     def quarantine(self, digest: str) -> Path | None:
         """Move object `digest` out of service into ``quarantine/``; return its new path."""
         src = self.path(digest)
-        if not src.exists():
+        if not os.path.lexists(src):
             return None
         self.quarantine_dir.mkdir(parents=True, exist_ok=True)
-        dest = self.quarantine_dir / digest
-        os.replace(src, dest)
+        dest, n = self.quarantine_dir / digest, 0
+        while os.path.lexists(dest):  # an earlier copy (or a folder) of the same name: keep both
+            n += 1
+            dest = self.quarantine_dir / f"{digest}.{n}"
+        os.rename(src, dest)
         return dest
 
-    def iter_digests(self) -> Iterator[str]:
-        """Yield the digest of every object present."""
+    def iter_digests(self, *, any_kind: bool = False) -> Iterator[str]:
+        """Yield the digest of every object present (with `any_kind`, also of whatever else sits in an
+        object's place: a symlink, a folder, a FIFO, which `store verify` quarantines)."""
         if not self.objects.exists():
             return
         for sub in sorted(self.objects.iterdir()):
             if len(sub.name) != 2 or not sub.is_dir() or sub.is_symlink():
                 continue  # only shards and objects the store wrote: nothing else is ever touched
             for p in sorted(sub.iterdir()):
-                if is_digest(p.name) and p.name[:2] == sub.name and p.is_file() and not p.is_symlink():
+                if is_digest(p.name) and p.name[:2] == sub.name and (any_kind or (p.is_file() and not p.is_symlink())):
                     yield p.name
 
     def remove(self, digest: str) -> int:

@@ -82,6 +82,17 @@ class StatCache:
             self._pending.append((key, *sig, digest))
         return digest, size
 
+    def forget(self, path: Path) -> None:
+        """Drop what is remembered of `path` (its next `digest` re-hashes it): a row found stale."""
+        key = os.fspath(path)
+        self._load().pop(key, None)
+        self._pending = [p for p in self._pending if p[0] != key]
+        if self._active():
+            try:
+                self._db().execute("DELETE FROM stats2 WHERE path = ?", (key,))
+            except sqlite3.Error:
+                pass  # the row stays on disk: the next run finds it stale again and drops it then
+
     def flush(self) -> None:
         """Write newly learned digests to disk."""
         if self._pending and self._active():

@@ -113,13 +113,11 @@ def test_silent_corruption_is_never_served_and_verify_quarantines(textjob: TextJ
     os.utime(obj, ns=(st.st_atime_ns, st.st_mtime_ns))  # bit rot: same size, same mtime
     textjob.params["wf_upper"] = "repeat = 2"  # wf_upper must now read the corrupt object
     textjob.write()
-    p = spinup("make", "job.toml", cwd=textjob.root, check=False)
-    assert p.returncode == 1 and "corrupt" in p.stderr
-    v = spinup("store", "verify", cwd=textjob.root, check=False)
-    assert v.returncode == 1 and obj.name in v.stdout
-    assert (textjob.root / ".spinup" / "quarantine" / obj.name).exists()
+    # the reader quarantines it, the scheduler rebuilds the producer and runs the reader again, in one make
     st2 = textjob.make()
     assert st2[("wf_strip", "a")] == "ran" and st2[("wf_upper", "a")] == "ran"
+    assert (textjob.root / ".spinup" / "quarantine" / obj.name).exists()
+    assert obj.read_bytes() != bytes(data)  # the rebuilt object, not the rotten one
     spinup("store", "verify", cwd=textjob.root)
 
 
