@@ -22,22 +22,110 @@
 from __future__ import annotations
 
 import functools
+import os
+import re
+import stat
 import tomllib
 from pathlib import Path
 from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from spinup.errors import JobError
+from spinup.errors import JobError, shown
 from spinup.task import Params, get_task, register_catalog
 
+# pydantic checks this with Rust's regex, where "$" is the end of the text (Python's "$" also
+# matches before a trailing newline: every Python-side name check uses fullmatch instead).
 NAME = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
+# Bounds checked before a job file is parsed: tomllib recurses once per nested array or inline
+# table (100,000 levels: RecursionError) and holds a huge file's whole tree in memory.
+MAX_JOB_BYTES = 1 << 20  # SPINUP_MAX_JOB_BYTES: a job of 1000 characters is about 100 kB
+MAX_JOB_DEPTH = 32
+# Bounds on each input file, checked from `stat` before anything reads, hashes or copies it.
+# SPINUP_MAX_INPUT_BYTES overrides them all; a BVH also honours SPINUP_MAX_BVH_BYTES (as its parser does).
+MAX_INPUT_BYTES = {"drawing": 256 << 20, "mask": 256 << 20, "bvh": 64 << 20, "joints": 1 << 20,
+                   "mapping": 1 << 20, "retarget": 1 << 20, "shape": 2 << 30}
+_TOML_SKIP = re.compile(r'"""(?:[^\\]|\\.)*?"""|\'\'\'.*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'|#[^\n]*', re.S)
 RESERVED = {"motions"}
 # What each input file must be, checked from its first bytes before anything is copied into the
 # store (a job naming /etc/passwd as a drawing is refused here, and its bytes are never echoed).
 # A workflow whose inputs are something else sets INPUT_KINDS in its module ({} checks nothing).
 INPUT_KINDS = {"drawing": "image", "mask": "image", "bvh": "bvh"}
 _KIND_TEXT = {"image": "a PNG or JPEG image", "bvh": "a BVH motion (a text file starting with HIERARCHY)"}
+
+
+def _limit(name: str, default: int) -> int:
+    try:
+        return max(1, int(os.environ.get(name) or default))
+    except ValueError:
+        return default
+
+
+def what_is(mode: int) -> str:
+    """Name the kind of file `mode` describes ("a directory", "a named pipe (FIFO)", ...)."""
+    for test, noun in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a named pipe (FIFO)"),
+                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISSOCK, "a socket"), (stat.S_ISREG, "a regular file")):
+        if test(mode):
+            return noun
+    return "not a regular file"
+
+
+def check_source(full: Path, field: str) -> str | None:
+    """Return None when `full` is a regular file within `field`'s size bound, else what is wrong: checked
+    from `stat` alone, before the file is opened (a FIFO would block), hashed or copied into the store."""
+    try:
+        st = os.stat(full)
+    except FileNotFoundError:
+        return "file not found"
+    except OSError as e:
+        return f"cannot be read ({e.strerror})"
+    if not stat.S_ISREG(st.st_mode):
+        return f"is {what_is(st.st_mode)}, not a file"
+    default = MAX_INPUT_BYTES.get(field, 64 << 20)
+    if field == "bvh":
+        default = _limit("SPINUP_MAX_BVH_BYTES", default)
+    cap = _limit("SPINUP_MAX_INPUT_BYTES", default)
+    if st.st_size > cap:
+        return (f"is {st.st_size / 1e6:.1f} MB, over the limit of {cap / 1e6:.1f} MB for a {field} file "
+                "(SPINUP_MAX_INPUT_BYTES raises it)")
+    return None
+
+
+def _nesting(text: str) -> int:
+    """Return how deep arrays and inline tables nest in TOML `text` (strings and comments skipped)."""
+    depth = deepest = 0
+    for m in re.finditer(r"[\[\]{}]", _TOML_SKIP.sub("", text)):
+        depth += 1 if m.group() in "[{" else -1
+        deepest = max(deepest, depth)
+    return deepest
+
+
+def read_toml(path: Path, what: str = "a TOML job file") -> dict[str, Any]:
+    """Parse the TOML file at `path` once its kind, size and nesting are within bounds (JobError otherwise)."""
+    problem = check_source(path, "job")
+    cap = _limit("SPINUP_MAX_JOB_BYTES", MAX_JOB_BYTES)
+    if problem == "file not found":
+        raise JobError(f"{shown(str(path))}: job file not found")
+    if problem is None and path.stat().st_size > cap:
+        problem = f"is {path.stat().st_size / 1e6:.1f} MB, over the limit of {cap / 1e6:.1f} MB (SPINUP_MAX_JOB_BYTES)"
+    if problem is not None:
+        raise JobError(f"{shown(str(path))}: {problem}; expected {what}")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise JobError(f"{shown(str(path))}: not a text file; expected {what}") from None
+    except OSError as e:
+        raise JobError(f"{shown(str(path))}: cannot be read ({e.strerror}); expected {what}") from None
+    if (deep := _nesting(text)) > MAX_JOB_DEPTH:
+        raise JobError(f"{shown(str(path))}: arrays or tables nested {deep} deep, over the limit of {MAX_JOB_DEPTH}; "
+                       f"expected {what}")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise JobError(f"{shown(str(path))}: malformed TOML: {shown(str(e))}") from None
+    except RecursionError:  # a nesting the scan above did not see: still one line, never a traceback
+        raise JobError(f"{shown(str(path))}: nested too deep; expected {what}") from None
 
 
 def sniff(path: Path, kind: str) -> str | None:
@@ -87,7 +175,7 @@ class Motion(_Strict):
 
 class Camera(_Strict):
     name: str = Field(pattern=NAME, description="target name of the camera")
-    azimuth: float = Field(0.0, description="rotation about the up axis from the front view, degrees")
+    azimuth: float = Field(0.0, ge=-360.0, le=360.0, description="rotation about the up axis from the front view, degrees")
     elevation: float = Field(0.0, ge=-89.0, le=89.0, description="angle above the horizon, degrees")
     orbit: bool = Field(False, description="turn a full circle of azimuth over the clip (turntable)")
 
@@ -118,7 +206,10 @@ class Job(_Strict):
         merged: dict[str, Any] = {}
         for layer in (presets(self).get(self.preset, {}), self.params, *overrides):
             merged.update(layer.get(task, {}))
-        return get_task(task).params(**merged)
+        try:
+            return get_task(task).params(**merged)
+        except ValidationError as e:  # a value the workflow derived from the job (a camera's azimuth, say)
+            raise _fail(self.path, e, f"params.{task}.") from None
 
 
 def workflow_module(job: Job):  # -> module
@@ -132,12 +223,35 @@ def presets(job: Job) -> dict[str, dict[str, dict[str, Any]]]:
     return _workflow(job.workflow)[1]
 
 
+def workflow_source(name: str) -> str | None:
+    """Return the module to import for workflow `name`, or None when it is not a workflow: a job file is
+    data and never chooses code. A workflow is a module of the project's `workflows` package, an entry
+    point of group "spinup.workflows" (by name or module), or a module the operator lists in
+    $SPINUP_WORKFLOWS (comma-separated: tests, a workflow under development)."""
+    from importlib.metadata import entry_points
+
+    if not isinstance(name, str) or re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*", name) is None:
+        return None
+    if name.startswith("workflows.") and not name.split(".")[-1].startswith("_"):
+        return name
+    for ep in entry_points(group="spinup.workflows"):
+        if name in (ep.name, ep.value):
+            return ep.value
+    listed = {m.strip() for m in os.environ.get("SPINUP_WORKFLOWS", "").split(",")}
+    return name if name in listed else None
+
+
 @functools.cache
 def _workflow(name: str) -> tuple[Any, dict[str, dict[str, dict[str, Any]]]]:
     """Import workflow `name` and register its catalog once per process; return (module, presets)."""
     import importlib
 
-    module = importlib.import_module(name)
+    source = workflow_source(name)
+    if source is None:
+        raise JobError(f"key 'workflow': {shown(name)!r} is not a workflow; expected a module of the workflows "
+                       "package (such as workflows.drawing_spinup), an entry point of group spinup.workflows, or a "
+                       "module listed in $SPINUP_WORKFLOWS")
+    module = importlib.import_module(source)
     register_catalog(getattr(module, "TASKS", {}))
     return module, {"default": {}, **getattr(module, "PRESETS", {})}
 
@@ -154,22 +268,16 @@ def _fail(path: Path, err: ValidationError, prefix: str = "") -> JobError:
     e = next((x for x in errs if x["type"] == "extra_forbidden"), errs[0])  # a typo explains "missing"
     key = prefix + _loc(e["loc"])
     seen = e.get("input")
-    seen_s = "" if e["type"] == "missing" or isinstance(seen, dict) else f" (saw {seen!r})"
-    msg = "unknown key" if e["type"] == "extra_forbidden" else e["msg"].lower()
-    return JobError(f"{path}: key {key!r}: {msg}{seen_s}")
+    seen_s = "" if e["type"] == "missing" or isinstance(seen, dict) else f" (saw {shown(seen)})"
+    # lower-case the first letter only: the rest may quote a pattern ("[A-Za-z0-9]"), which must stay as it is
+    msg = "unknown key" if e["type"] == "extra_forbidden" else e["msg"][:1].lower() + e["msg"][1:]
+    return JobError(f"{shown(str(path))}: key {shown(key)!r}: {shown(msg, 300)}{seen_s}")
 
 
 def load_job(path: Path | str) -> Job:
     """Parse and validate a job file; errors name the file, the key and what was expected."""
     path = Path(path)
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise JobError(f"{path}: job file not found") from None
-    except UnicodeDecodeError:
-        raise JobError(f"{path}: not a text file; expected a TOML job file") from None
-    except tomllib.TOMLDecodeError as e:
-        raise JobError(f"{path}: malformed TOML: {e}") from None
+    raw = read_toml(path)
     try:
         job = Job.model_validate({**raw, "path": path.absolute()})
     except ValidationError as e:
@@ -180,10 +288,12 @@ def load_job(path: Path | str) -> Job:
 def _check(job: Job, path: Path) -> Job:
     try:
         workflow_module(job)
+    except JobError as e:
+        raise JobError(f"{shown(str(path))}: {e}") from None
     except ImportError as e:
-        raise JobError(f"{path}: key 'workflow': cannot import {job.workflow!r} ({e})") from None
+        raise JobError(f"{shown(str(path))}: key 'workflow': cannot import {shown(job.workflow)!r} ({shown(str(e))})") from None
     if job.preset not in presets(job):
-        raise JobError(f"{path}: key 'preset': unknown preset {job.preset!r}; expected one of {', '.join(presets(job))}")
+        raise JobError(f"{shown(str(path))}: key 'preset': unknown preset {shown(job.preset)!r}; expected one of {', '.join(presets(job))}")
     base = path.absolute().parent
     kinds = getattr(workflow_module(job), "INPUT_KINDS", INPUT_KINDS)
     resolved: dict[str, Any] = {}
@@ -192,21 +302,23 @@ def _check(job: Job, path: Path) -> Job:
         names = [i.name for i in items]
         dup = next((n for n in names if names.count(n) > 1), None)
         if dup:
-            raise JobError(f"{path}: key {group!r}: name {dup!r} appears twice; expected unique names")
+            raise JobError(f"{shown(str(path))}: key {group!r}: name {dup!r} appears twice; expected unique names")
         fixed = []
         for i, item in enumerate(items):
             if group == "characters" and item.name in RESERVED:
-                raise JobError(f"{path}: key 'characters[{i}].name': {item.name!r} is reserved; choose another name")
+                raise JobError(f"{shown(str(path))}: key 'characters[{i}].name': {item.name!r} is reserved; choose another name")
             updates = {}
             for field in ("drawing", "mask", "joints", "bvh", "mapping", "retarget", "shape"):
                 p = getattr(item, field, None)
                 if p is None:
                     continue
                 full = (base / p).resolve()
-                if not full.is_file():
-                    raise JobError(f"{path}: key '{group}[{i}].{field}': file not found: {full}")
+                if (problem := check_source(full, field)) is not None:
+                    raise JobError(f"{shown(str(path))}: key '{group}[{i}].{field}': {shown(str(full))} {problem}"
+                                   if problem != "file not found" else
+                                   f"{shown(str(path))}: key '{group}[{i}].{field}': file not found: {shown(str(full))}")
                 if field in kinds and (seen := sniff(full, kinds[field])) is not None:
-                    raise JobError(f"{path}: key '{group}[{i}].{field}': {full} is {seen}; "
+                    raise JobError(f"{shown(str(path))}: key '{group}[{i}].{field}': {shown(str(full))} is {seen}; "
                                    f"expected {_KIND_TEXT[kinds[field]]}")
                 updates[field] = full
             fixed.append(item.model_copy(update=updates))
@@ -225,9 +337,9 @@ def _check_params(job: Job, path: Path) -> None:
             try:
                 model = get_task(task).params
             except Exception:
-                raise JobError(f"{path}: key '{where}.{task}': unknown task {task!r}") from None
+                raise JobError(f"{shown(str(path))}: key {shown(where + '.' + task)!r}: unknown task {shown(task)!r}") from None
             if not isinstance(fields, dict):
-                raise JobError(f"{path}: key '{where}.{task}': expected a table of parameters")
+                raise JobError(f"{shown(str(path))}: key {shown(where + '.' + task)!r}: expected a table of parameters")
             try:
                 model(**{**_preset(job, task), **job.params.get(task, {}), **fields})
             except ValidationError as e:

@@ -15,6 +15,9 @@ ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
 sys.path.insert(0, str(FIXTURES))
+# A job file never chooses code: the test workflows are allowed by the operator's list, which the CLI
+# subprocesses the tests start inherit with the rest of the environment.
+os.environ["SPINUP_WORKFLOWS"] = "enginewf,envwf,tests.regress.fixture_wf"
 
 
 def spinup(*args: str, cwd: Path, check: bool | None = True, env: dict | None = None) -> subprocess.CompletedProcess:

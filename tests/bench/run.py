@@ -166,6 +166,7 @@ def bench_noop(n_chars: int, repeats: int) -> dict:
         else:
             res["workflow"] = "enginewf (tests/fixtures/enginewf.py; real workflow failed to populate)"
             env["PYTHONPATH"] = os.pathsep.join(p for p in (str(FIXTURES), env.get("PYTHONPATH")) if p)
+            env["SPINUP_WORKFLOWS"] = "enginewf"  # a job file names no code: the operator allows the test workflow
             shutil.rmtree(store, ignore_errors=True)
             job = write_job(root, n_chars, "enginewf")
             t, cp = timed_run([SPINUP, "--store", str(store), "make", str(job), "-j", "2"], env=env, cwd=root)
