@@ -19,7 +19,7 @@ import uuid
 from pathlib import Path
 from typing import Any, Callable
 
-from spinup.errors import CorruptObjectError, InputError, SpinupError, StaleInputError, TaskError
+from spinup.errors import CorruptObjectError, InputError, SpinupError, StaleInputError, TaskError, shown
 from spinup.task import TaskContext, get_task
 from store import Store
 
@@ -126,7 +126,7 @@ def execute(spec: dict[str, Any], emit: Callable[[dict[str, Any]], None] | None 
             with open(log_path, "a") as f:
                 traceback.print_exc(file=f)
             user = isinstance(e, SpinupError) and not isinstance(e, TaskError)
-            msg = str(e).splitlines()[0] if str(e) else type(e).__name__
+            msg = shown(str(e).splitlines()[0], 1000) if str(e) else type(e).__name__  # bounded, whatever it echoes
             # retry: an input was stale or corrupt (now quarantined); the scheduler re-plans the task once
             return {"status": "failed", "key": key, "error": msg, "error_type": type(e).__name__,
                     "user_error": user, "log": str(log_path), "seconds": time.perf_counter() - t0,

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from spinup.errors import InputError
+from spinup.errors import InputError, shown
 from tasks.common.joints import JOINT_NAMES, PARENTS
 
 
@@ -31,11 +31,47 @@ def safe_yaml_loader():
     return TupleSafeLoader
 
 
+MAX_YAML_DEPTH = 64  # a char_cfg.yaml nests 3 deep; the composer recurses once per level
+MAX_YAML_NODES = 100_000  # counted with every alias expanded (a 360-byte "billion laughs" is 10^9 nodes)
+
+
+def check_yaml(text: str, role: str, what: str) -> None:
+    """Refuse YAML nested deeper than MAX_YAML_DEPTH or of more than MAX_YAML_NODES nodes once its
+    aliases are expanded, from the parser's event stream (iterative) before anything is built."""
+    import yaml
+
+    depth = nodes = 0
+    sizes: dict[str, int] = {}  # anchor -> nodes under it, aliases expanded
+    open_: list[tuple[str | None, int]] = []
+    for ev in yaml.parse(text, Loader=safe_yaml_loader()):
+        if isinstance(ev, yaml.AliasEvent):
+            nodes += sizes.get(ev.anchor, 1)
+        elif isinstance(ev, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
+            depth, nodes = depth + 1, nodes + 1
+            open_.append((ev.anchor, nodes))
+            if depth > MAX_YAML_DEPTH:
+                raise InputError(f"{role}: YAML nested more than {MAX_YAML_DEPTH} levels deep; expected {what}")
+        elif isinstance(ev, (yaml.SequenceEndEvent, yaml.MappingEndEvent)):
+            depth -= 1
+            anchor, start = open_.pop()
+            if anchor is not None:
+                sizes[anchor] = nodes - start + 1
+        elif isinstance(ev, yaml.ScalarEvent):
+            nodes += 1
+            if ev.anchor is not None:
+                sizes[ev.anchor] = 1
+        if nodes > MAX_YAML_NODES:
+            raise InputError(f"{role}: YAML of more than {MAX_YAML_NODES} values once its aliases (*name) are "
+                             f"expanded; expected {what}")
+
+
 def load_yaml(text: str, role: str, what: str) -> Any:
-    """Parse YAML text with the tuple-aware safe loader; InputError with the parser's reason."""
+    """Parse YAML text with the tuple-aware safe loader, within check_yaml's bounds; InputError with the
+    parser's reason."""
     import yaml
 
     try:
+        check_yaml(text, role, what)
         return yaml.load(text, Loader=safe_yaml_loader())  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
@@ -97,7 +133,7 @@ def tree_from_doc(doc: Any, image_size: tuple[int, int], role: str) -> JointTree
     elif isinstance(doc.get("skeleton"), list):
         for item in doc["skeleton"]:
             if not isinstance(item, dict) or "name" not in item or "loc" not in item:
-                raise InputError(f"{role}: skeleton entry {item!r} lacks 'name' or 'loc'; expected {{name, loc, parent}}")
+                raise InputError(f"{role}: skeleton entry {shown(item)} lacks 'name' or 'loc'; expected {{name, loc, parent}}")
             name = str(item["name"])
             if name in locs:
                 raise InputError(f"{role}: joint {name} appears twice; expected unique joint names")
@@ -193,7 +229,7 @@ def parse_retarget_config(doc: Any, where: str) -> RetargetConfig:
     mapping = {}
     for k, v in doc["char_joint_bvh_joints_mapping"].items():
         if not (isinstance(v, (tuple, list)) and len(v) == 2 and all(isinstance(s, str) for s in v)):
-            raise InputError(f"{role}: char joint {k} maps to {v!r}; expected a pair of BVH joint names")
+            raise InputError(f"{role}: char joint {k} maps to {shown(v)}; expected a pair of BVH joint names")
         mapping[str(k)] = (v[0], v[1])
     groups = doc.get("char_bodypart_groups") or []
     proj = doc.get("bvh_projection_bodypart_groups") or []

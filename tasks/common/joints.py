@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from spinup.errors import InputError
+from spinup.errors import InputError, shown
 
 if TYPE_CHECKING:
     import numpy as np
@@ -47,7 +47,10 @@ def _parse_yaml(path: Path, role: str) -> Any:
     except (OSError, UnicodeDecodeError) as e:
         why = e.__class__.__name__
         raise InputError(f"{role}: cannot read {path} as text ({why}); expected a char_cfg.yaml") from None
+    from tasks.common.joint_tree import check_yaml  # (joint_tree imports this module)
+
     try:
+        check_yaml(text, role, "a char_cfg.yaml")
         return yaml.safe_load(text)
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
@@ -61,7 +64,7 @@ def _as_point(value: Any, name: str, role: str) -> tuple[float, float]:
     ok = isinstance(value, (list, tuple)) and len(value) == 2
     ok = ok and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
     if not ok:
-        raise InputError(f"{role}: joint {name} has loc {value!r}; expected [x, y] in pixels")
+        raise InputError(f"{role}: joint {name} has loc {shown(value)}; expected [x, y] in pixels")
     return float(value[0]), float(value[1])
 
 
@@ -78,7 +81,7 @@ def _locations(doc: Any, role: str) -> tuple[dict[str, tuple[float, float]], tup
         for item in doc["skeleton"]:
             if not isinstance(item, dict) or "name" not in item or "loc" not in item:
                 raise InputError(
-                    f"{role}: skeleton entry {item!r} lacks 'name' or 'loc'; expected {{name, loc, parent}}"
+                    f"{role}: skeleton entry {shown(item)} lacks 'name' or 'loc'; expected {{name, loc, parent}}"
                 )
             locs[str(item["name"])] = _as_point(item["loc"], item["name"], role)
         size = [doc["width"], doc["height"]] if "width" in doc and "height" in doc else None
@@ -89,7 +92,7 @@ def _locations(doc: Any, role: str) -> tuple[dict[str, tuple[float, float]], tup
         try:
             size = (int(size[0]), int(size[1]))
         except (TypeError, ValueError, IndexError):
-            raise InputError(f"{role}: width/height {size!r} are not integers; expected pixels") from None
+            raise InputError(f"{role}: width/height {shown(size)} are not integers; expected pixels") from None
     return locs, size
 
 

@@ -37,6 +37,10 @@ if TYPE_CHECKING:
 # An automatic mask smaller than this share of the photo is specks; larger than the other, not a drawing.
 MIN_CHARACTER_SHARE = 0.0005
 MAX_CHARACTER_SHARE = 0.9
+# A photo segmentation reads must be this wide on its short side and no longer than this many times
+# that on its long side (a 40000 x 1 strip scales to zero rows at the working size: an OpenCV assertion).
+MIN_SEGMENT_SIDE = 32
+MAX_SEGMENT_ASPECT = 16
 
 
 class PrepareParams(Params):
@@ -102,6 +106,14 @@ def choose_mask(
     else:
         seg = segment(rgb, p.seg_work_size, p.seg_block, p.seg_offset, gap=p.seg_gap, holes=p.seg_holes)
     return seg.mask, "segmentation", seg.characters
+
+
+def check_segmentable(w: int, h: int) -> None:
+    """Refuse a w x h photo too thin or too elongated for automatic segmentation, before it runs."""
+    if min(w, h) < MIN_SEGMENT_SIDE or max(w, h) > MAX_SEGMENT_ASPECT * min(w, h):
+        raise InputError(f"drawing: the image is {w}x{h} pixels; automatic segmentation needs at least "
+                         f"{MIN_SEGMENT_SIDE} pixels on each side and sides within {MAX_SEGMENT_ASPECT}:1; "
+                         "crop the photo, or pass a mask")
 
 
 def check_segmentation(fg: np.ndarray) -> None:
@@ -205,6 +217,8 @@ def prepare(
     elif joints is not None:  # any other joint tree (tasks.common.joint_tree): a quadruped, a six-armed bug, ...
         tree = read_tree(joints, (w, h), "joints")
         xy = tree_array(tree)
+    if given is None and (alpha is None or alpha.min() == 255):  # choose_mask will segment the photo
+        check_segmentable(w, h)
     fg, source, seen = choose_mask(rgb, alpha, given, params)
     if source == "segmentation":
         check_segmentation(fg)

@@ -32,6 +32,10 @@ _FRAME_TIME_RE = re.compile(r"^\s*frame\s+time\s*:\s*(\S*)\s*$", re.I)
 # Bounds on what a BVH may ask of memory and time (each overridable by an environment variable).
 MAX_BYTES = 64 << 20  # SPINUP_MAX_BVH_BYTES: a 10 000-frame, 60-channel capture is about 6 MB
 MAX_FRAMES = 500_000  # SPINUP_MAX_BVH_FRAMES: over an hour at 120 fps
+# Frame times a capture can have: 10 kHz to 1 fps (1e308 or a denormal 1e-320 makes the rate inf,
+# and a frame time of an hour turns 2 frames into 108,001 resampled ones).
+MIN_FRAME_TIME, MAX_FRAME_TIME = 1e-4, 1.0
+MAX_DURATION_S = 3600.0  # SPINUP_MAX_BVH_SECONDS: frames x frame time
 
 
 def limit(name: str, default: int) -> int:
@@ -171,6 +175,13 @@ def _motion_header(lines: list[str], start: int, cut_mid_token: bool) -> tuple[i
     ln, frame_time, raw = header_value("Frame Time: <seconds>", "frame time", _FRAME_TIME_RE, float, "a number", "'Frames:'")
     if not (0 < frame_time < float("inf")):
         raise bad(ln, f"frame time {_show(raw)} s, expected a positive number of seconds")
+    if not (MIN_FRAME_TIME <= frame_time <= MAX_FRAME_TIME):
+        raise bad(ln, f"frame time {_show(raw)} s, expected {MIN_FRAME_TIME:g} to {MAX_FRAME_TIME:g} s "
+                      f"({1 / MAX_FRAME_TIME:g} to {1 / MIN_FRAME_TIME:g} frames per second)")
+    cap = limit("SPINUP_MAX_BVH_SECONDS", int(MAX_DURATION_S))
+    if n_frames * frame_time > cap:
+        raise bad(ln, f"{n_frames} frames of {_show(raw)} s last {n_frames * frame_time:.0f} s, over the limit of "
+                      f"{cap} s; set SPINUP_MAX_BVH_SECONDS to raise it, or cut the motion shorter")
     return n_frames, frame_time, i
 
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import re
 
-from spinup.errors import InputError
+from spinup.errors import InputError, shown
 
 CHANNEL_NAMES = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
 _CHANNEL_BY_LOWER = {c.lower(): c for c in CHANNEL_NAMES}
@@ -17,10 +17,8 @@ MAX_DEPTH = 200  # joints nested deeper than this are refused (the parser recurs
 
 
 def _show(s: str, limit: int = 40) -> str:
-    """Quote a piece of the file for a one-line message: printable, short."""
-    if not s.isprintable():
-        s = repr(s)[1:-1]
-    return s if len(s) <= limit else s[: limit - 3] + "..."
+    """Quote a piece of the file for a one-line message: printable, short (the one echo helper)."""
+    return shown(s, limit)
 
 
 def _fail(msg: str) -> InputError:

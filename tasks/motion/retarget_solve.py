@@ -28,6 +28,7 @@ if TYPE_CHECKING:  # pragma: no cover
     import numpy as np
 
 _FEET = ("LeftFoot", "LeftToeBase", "RightFoot", "RightToeBase")
+MAX_CLIP_FRAMES = 36_000  # duration x fps of one retargeted clip: 10 minutes at 60 fps
 
 
 @dataclass(frozen=True)
@@ -104,6 +105,9 @@ def resample(motion: Mapping, fps: float, start_s: float = 0.0, end_s: float | N
         raise InputError(f"retarget: time range {start_s}..{end} s does not fit the motion's 0..{last:.6g} s "
                          f"({n} frames at {1 / dt:.6g} fps)")
     count = int(np.floor((end - start_s) * fps + 1e-6)) + 1
+    if count > MAX_CLIP_FRAMES:  # checked before (count, J, 4) arrays are allocated
+        raise InputError(f"retarget: {end - start_s:.6g} s at {fps:g} fps is {count} frames, over the limit of "
+                         f"{MAX_CLIP_FRAMES}; expected a shorter clip (start_s, end_s) or a lower fps")
     times = start_s + np.arange(count) / fps
     u = np.clip(times / dt, 0, n - 1)
     u = np.where(np.abs(u - np.round(u)) < 1e-6, np.round(u), u)  # shared frames land exactly

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Mapping, Sequence
 
-from spinup.errors import InputError
+from spinup.errors import InputError, shown
 
 if TYPE_CHECKING:  # pragma: no cover
     import numpy as np
@@ -174,13 +174,19 @@ def load_mapping(path: str | Path) -> dict[str, str | None]:
             doc = tomllib.loads(text)
         elif suffix in (".yaml", ".yml"):
             import yaml
+
+            from tasks.common.joint_tree import check_yaml
+
+            check_yaml(text, "retarget", "a bone mapping {target bone: source joint}")
             doc = yaml.safe_load(text)
         else:
             import json
             doc = json.loads(text)
-    except Exception as e:  # noqa: BLE001 - each parser has its own error type
-        msg = " ".join(str(e).split())
-        raise InputError(f"retarget: mapping file {path.name!r} does not parse ({msg})") from None
+    except InputError:
+        raise
+    except Exception as e:  # noqa: BLE001 - each parser has its own error type (RecursionError included)
+        msg = shown(" ".join(str(e).split()) or type(e).__name__)
+        raise InputError(f"retarget: mapping file {shown(path.name)!r} does not parse ({msg})") from None
     if isinstance(doc, dict) and isinstance(doc.get("mapping"), dict):
         doc = doc["mapping"]
     return check_user_mapping(doc, path.name)
