@@ -126,3 +126,22 @@ def assert_consistent(score: dict, frames: int) -> None:
     worst = {b: v["max"] for b, v in score["bones"].items() if v["max"] > QUOTED_WORST_DEG}
     assert score["overall"]["max"] <= QUOTED_WORST_DEG and not worst, (score["overall"], worst)
     assert score["solve_overall"]["max"] <= 1e-5, score["solve_overall"]
+
+
+class InlineExecutor:
+    """Run specs in this process (the runs API without worker processes: fast, for many small builds)."""
+
+    def submit(self, spec):
+        import concurrent.futures as cf
+
+        from spinup.worker import execute
+
+        f: cf.Future = cf.Future()
+        f.set_result(execute(spec))
+        return f
+
+    def events(self):
+        return []
+
+    def close(self):
+        pass
