@@ -24,7 +24,7 @@ $(STAMP): pyproject.toml | $(PY)
 paper: $(STAMP)
 	$(SPINUP) make workflows/paper.toml paper -j $(JOBS) --report out/paper/make.json
 	$(SPINUP) export workflows/paper.toml out/paper/build paper
-	cp out/paper/build/paper/paper_index/* out/paper/
+	$(PY) -m store out/paper/build/paper/paper_index/* out/paper/  # like cp, never through a symlink
 	@echo "figures: $(CURDIR)/out/paper/index.html"
 
 # The report test opens pages in a real browser: Debian's chromium, installed when missing.

@@ -100,3 +100,4 @@ def copy_file(src: Path | str, path: Path | str) -> Path:
     """Copy the file `src` to `path` atomically, replacing (never following) a symlink there."""
     path = Path(path)
     return write_inside(path.parent, path.name, Path(src), link=False)
+

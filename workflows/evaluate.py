@@ -77,10 +77,11 @@ def contour(store: Store, executor, on_event, *, seeds: str, job: Path | None, w
     if real and doc["labelled"]:
         doc["labelled_summary"] = labelled_summary(doc["labelled"])
     if overlays is not None:
-        overlays.mkdir(parents=True, exist_ok=True)
+        from store.outfiles import write_inside
+
         for kind, rows in (("band", doc["real"]), ("labelled", doc.get("labelled", {}))):
             for name, r in rows.items():
-                (overlays / f"{name}_{kind}.png").write_bytes(store.objects.read_bytes(r["overlay"]))
+                write_inside(overlays, f"{name}_{kind}.png", data=store.objects.read_bytes(r["overlay"]))
     return doc
 
 
@@ -162,6 +163,7 @@ def write_sheet(store: Store, done: dict, path: Path, thumb: int = 128, per_clip
 
     from tasks.common.frames import on_white, read_frame, read_index
     from tasks.common.raster import write_png
+    from store.outfiles import copy_file
 
     clips: dict[str, dict[str, Any]] = {}
     for o in done.values():
@@ -180,10 +182,11 @@ def write_sheet(store: Store, done: dict, path: Path, thumb: int = 128, per_clip
                 for i in np.linspace(0, n - 1, per_clip).round().astype(int):
                     cells.append(_thumb(on_white(read_frame(d, int(i))), thumb))
             rows.append(np.concatenate(cells, 1))
-    width = max(r.shape[1] for r in rows)
-    sheet = np.concatenate([np.pad(r, ((0, 0), (0, width - r.shape[1]), (0, 0)), constant_values=255) for r in rows])
-    path.parent.mkdir(parents=True, exist_ok=True)
-    write_png(path, sheet)
+        width = max(r.shape[1] for r in rows)
+        sheet = np.concatenate([np.pad(r, ((0, 0), (0, width - r.shape[1]), (0, 0)), constant_values=255) for r in rows])
+        write_png(Path(tmp) / "sheet.png", sheet)  # the deterministic encoder, then the one outside writer
+        path.parent.mkdir(parents=True, exist_ok=True)
+        copy_file(Path(tmp) / "sheet.png", path)
     return path
 
 
@@ -314,6 +317,8 @@ def run_eval(args) -> int:
               "prepare": prepare_table, "style": style_table}
     print((novel_table if args.what == "style" and args.novel else tables[args.what])(doc))
     if args.json:
+        from store.outfiles import write_file
+
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(doc, indent=1, sort_keys=True))
+        write_file(args.json, json.dumps(doc, indent=1, sort_keys=True))
     return 0

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from spinup.errors import SpinupError
 from store import Store
 from tasks.evaluation.eval_prepare import SEG_METHODS as SEG
 
@@ -40,8 +41,13 @@ def write_sheet(path: Path, pictures: dict[str, bytes]) -> None:
     syn = decode(pictures.pop(""))
     real = contact_sheet([(name, decode(b)[:, :, ::-1]) for name, b in sorted(pictures.items())])[:, :, ::-1]
     real = np.pad(real, ((8, 0), (0, max(0, syn.shape[1] - real.shape[1])), (0, 0)), constant_values=255)
+    from store.outfiles import write_file
+
+    ok, buf = cv2.imencode(path.suffix or ".png", np.concatenate([syn, real[:, : syn.shape[1]]], 0))
+    if not ok:
+        raise SpinupError(f"--sheet {path}: cannot encode a {path.suffix!r} image; expected .png or .jpg")
     path.parent.mkdir(parents=True, exist_ok=True)
-    cv2.imwrite(str(path), np.concatenate([syn, real[:, : syn.shape[1]]], 0))
+    write_file(path, buf.tobytes())
 
 
 def _line(label: str, r: dict[str, Any], iou: str) -> str:

@@ -138,8 +138,14 @@ def novel(store, executor, on_event, *, job: Path | None, seeds: str | None, she
 
         png = store.objects.read_bytes(o.outputs["entries"]["sheet.png"]["digest"])
         img = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR)
+        from spinup.errors import SpinupError
+        from store.outfiles import write_file
+
+        ok, buf = cv2.imencode(sheet.suffix or ".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, 88])
+        if not ok:
+            raise SpinupError(f"--sheet {sheet}: cannot encode a {sheet.suffix!r} image; expected .jpg or .png")
         sheet.parent.mkdir(parents=True, exist_ok=True)
-        cv2.imwrite(str(sheet), img, [cv2.IMWRITE_JPEG_QUALITY, 88])
+        write_file(sheet, buf.tobytes())
         doc["sheet"] = str(sheet)
     return doc
 

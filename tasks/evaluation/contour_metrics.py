@@ -56,7 +56,9 @@ def main(argv: list[str] | None = None) -> int:
     text = json.dumps(result, indent=2, sort_keys=True)
     print(text)
     if args.json:
-        args.json.write_text(text + "\n")
+        from store.outfiles import write_file
+
+        write_file(args.json, text + "\n")
     return 0
 
 

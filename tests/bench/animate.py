@@ -21,6 +21,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from store.outfiles import write_file
+
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO))
 
@@ -126,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
             res["characters"][c] = row
     dest = REPO / "bench" / "results"
     dest.mkdir(parents=True, exist_ok=True)
-    (dest / ("animate-quick.json" if args.quick else "animate.json")).write_text(json.dumps(res, indent=1))
+    write_file(dest / ("animate-quick.json" if args.quick else "animate.json"), json.dumps(res, indent=1))
     print(table(res))
     return 0
 

@@ -23,6 +23,8 @@ import sys
 import time
 from pathlib import Path
 
+from store.outfiles import write_file
+
 REPO = Path(__file__).resolve().parents[2]
 SPINUP = str(REPO / ".venv" / "bin" / "spinup")
 CLIP_STAGES = ("retarget", "render", "stylize", "encode")
@@ -120,7 +122,7 @@ def main(argv: list[str] | None = None) -> int:
                                                          for e in ("raster", "blender")},
                             "wall_per_frame_s": round(med["wall_s"] / n2, 3)}
     out = REPO / "bench" / "results" / "clip.json"
-    out.write_text(json.dumps(result, indent=2) + "\n")
+    write_file(out, json.dumps(result, indent=2) + "\n")
     print(f"character (cold or cached): {result['character']}")
     print("| stage, per frame (640², -j 2) | task seconds |\n|---|---|")
     for t in CLIP_STAGES:

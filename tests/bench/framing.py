@@ -21,6 +21,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from store.outfiles import write_file
+
 REPO = Path(__file__).resolve().parents[2]
 SPINUP = str(REPO / ".venv" / "bin" / "spinup")
 CHARS = ("char1", "char2", "char3", "char4", "garlic", "pig", "bug")
@@ -116,7 +118,7 @@ def write_strip(exp: Path, out: Path, per_row: int = 8, tile: int = 160) -> None
             cv2.rectangle(t, (0, 0), (tile - 1, tile - 1), (0, 0, 0), 1)
             tiles.append(t)
         rows.append(np.concatenate(tiles, 1))
-    cv2.imwrite(str(out), np.concatenate(rows, 0), [cv2.IMWRITE_JPEG_QUALITY, 85])
+    write_file(out, cv2.imencode(".jpg", np.concatenate(rows, 0), [cv2.IMWRITE_JPEG_QUALITY, 85])[1].tobytes())
 
 
 def main() -> int:
@@ -149,7 +151,7 @@ def main() -> int:
               + ", ".join(f"{k} {a:.3f} / {b:.3f}" for k, (a, b) in limbs.items()))
     out = REPO / "bench" / "results" / "framing.json"
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(result, indent=1) + "\n")
+    write_file(out, json.dumps(result, indent=1) + "\n")
     return 0
 
 

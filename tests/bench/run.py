@@ -25,6 +25,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from store.outfiles import write_file
+
 REPO = Path(__file__).resolve().parents[2]
 VENV_PY = REPO / ".venv" / "bin" / "python"
 PY = str(VENV_PY) if VENV_PY.exists() else sys.executable
@@ -245,7 +247,7 @@ def bench_noop(n_chars: int, repeats: int) -> dict:
         # Where the in-process time of one no-op goes (cProfile, cumulative), for engine follow-up.
         _, cp = timed_run([PY, "-c", PROFILE_SCRIPT, *argv], env=env, cwd=root)
         prof = bench_dir() / ("noop-profile.txt")
-        prof.write_text(cp.stdout + cp.stderr)
+        write_file(prof, cp.stdout + cp.stderr)
         res["profile_file"] = str(prof.relative_to(REPO))
     finally:
         shutil.rmtree(root, ignore_errors=True)
@@ -488,7 +490,7 @@ def main(argv: list[str] | None = None) -> int:
 
     dest = args.json or bench_dir() / ("bench-quick.json" if args.quick else "bench.json")
     dest.parent.mkdir(parents=True, exist_ok=True)
-    dest.write_text(json.dumps(res, indent=1))
+    write_file(dest, json.dumps(res, indent=1))
     print()
     print(table(res))
     print(f"\nbench wall {res['meta']['bench_wall_s']}s; results: {dest}")

@@ -22,6 +22,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from store.outfiles import write_file
+
 R = 512
 
 
@@ -196,7 +198,7 @@ def main() -> None:
     print(fmt(rows))
     out = Path(a.json)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(rows, indent=1) + "\n")
+    write_file(out, json.dumps(rows, indent=1) + "\n")
 
 
 if __name__ == "__main__":

@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from store.outfiles import write_file
+
 REPO = Path(__file__).resolve().parents[2]
 JOB = REPO / "workflows" / "regress.toml"
 
@@ -87,7 +89,7 @@ def strip(path: Path, picks: list[tuple[str, list, int]]) -> None:
     img = np.vstack(rows)
     img = cv2.resize(img, None, fx=1.5, fy=1.5, interpolation=cv2.INTER_AREA)
     path.parent.mkdir(parents=True, exist_ok=True)
-    cv2.imwrite(str(path), cv2.cvtColor(img, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 85])
+    write_file(path, cv2.imencode(".jpg", cv2.cvtColor(img, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 85])[1].tobytes())
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -116,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
     print("median:", json.dumps({k: round(v, 3) for k, v in med.items()}))
     out = REPO / "bench" / "results" / "temporal.json"
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"clips": rows, "median": med}, indent=2) + "\n")
+    write_file(out, json.dumps({"clips": rows, "median": med}, indent=2) + "\n")
     if args.strip:
         strip(args.strip, picks)
     return 0

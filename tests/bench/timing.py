@@ -23,6 +23,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from store.outfiles import write_file
+
 REPO = Path(__file__).resolve().parents[2]
 sys.path[:0] = [str(REPO), str(REPO / "tests" / "fixtures")]
 
@@ -93,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
            "load_average": round(os.getloadavg()[0], 2), "rows": rows}
     dest = REPO / "bench" / "results" / ("timing-quick.json" if args.quick else "timing.json")
     dest.parent.mkdir(parents=True, exist_ok=True)
-    dest.write_text(json.dumps(res, indent=1))
+    write_file(dest, json.dumps(res, indent=1))
     print(f"{'measure':<44}{'median s':>10}{'goal s':>8}")
     for name, r in rows.items():
         print(f"{name:<44}{r['median_s']:>10.3f}{r['goal_s']:>8.1f}  {'MET' if r['meets_goal'] else 'MISSED'}")

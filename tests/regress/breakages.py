@@ -100,7 +100,9 @@ def run_one(name: str, store: Path, scratch: Path) -> tuple[bool, list[str]]:
     cmd = [sys.executable, "-m", "tests.regress.harness", "--store", str(store), "--report", str(report), *args]
     env = {**os.environ, "PYTHONPATH": str(cwd)}
     p = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True)
-    (folder / "log.txt").write_text(p.stdout + p.stderr)
+    from store.outfiles import write_file
+
+    write_file(folder / "log.txt", p.stdout + p.stderr)
     doc = json.loads(report.read_text())
     verdicts = ("FLOOR",) if name == "untrained_nets" else ("WORSE", "FLOOR", "missing")
     failed = {c["id"] for c in doc["checks"] if c["verdict"] in verdicts}

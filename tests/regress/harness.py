@@ -20,7 +20,6 @@ import json
 import math
 import os
 import sys
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -233,11 +232,9 @@ def compare(metrics: dict[str, dict[str, Any]], baseline: dict[str, Any], select
 def _export(store, done, node_id: str, dest: Path) -> str:
     o = done.get(node_id)
     folder = dest / o.node.target / o.node.task if o else dest
-    if o and o.outputs:
-        folder.mkdir(parents=True, exist_ok=True)
-        for rel in o.outputs["entries"]:
-            (folder / rel).unlink(missing_ok=True)
-        store.objects.materialize(o.outputs["entries"], folder, link=False)
+    if o and o.outputs:  # under `dest`, through no symlink found there (the one outside writer)
+        prefix = f"{o.node.target}/{o.node.task}"
+        store.objects.materialize({f"{prefix}/{rel}": m for rel, m in o.outputs["entries"].items()}, dest, link=False)
     return str(folder)
 
 
@@ -279,11 +276,10 @@ def failure_line(r: Row) -> str:
 
 
 def _atomic_write(path: Path, text: str) -> None:
+    from store.outfiles import write_file
+
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.replace(tmp, path)
+    write_file(path, text)
 
 
 def run(job: Path = JOB, store_root: Path | None = None, baseline_path: Path = BASELINE, report_path: Path = REPORT,

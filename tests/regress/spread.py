@@ -95,11 +95,13 @@ def run_variant(v: Variant, stores: Path, out: Path, untrained: bool = False) ->
     if untrained:
         cmd += ["--param", "train_texture.steps=1", "--param", "train_outline.steps=1"]
     t0 = time.perf_counter()
-    with open(folder / "log.txt", "w") as log:
-        subprocess.run(cmd, cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT, check=False)
+    from store.outfiles import write_file
+
+    p = subprocess.run(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, check=False)
+    write_file(folder / "log.txt", p.stdout)
     seconds = time.perf_counter() - t0
-    (folder / "variant.json").write_text(json.dumps({**v.__dict__, "name": v.name, "wall_s": round(seconds, 1),
-                                                     "command": " ".join(cmd)}, indent=1) + "\n")
+    write_file(folder / "variant.json", json.dumps({**v.__dict__, "name": v.name, "wall_s": round(seconds, 1),
+                                                    "command": " ".join(cmd)}, indent=1) + "\n")
     return seconds
 
 
