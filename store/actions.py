@@ -150,12 +150,24 @@ class ActionCache:
             return False
         return True
 
+    def _set_aside(self, path: Path) -> None:
+        """Move a folder found where a store file belongs into quarantine/ (a rename cannot replace it)."""
+        if path.is_dir() and not path.is_symlink():
+            self.objects.quarantine_dir.mkdir(parents=True, exist_ok=True)
+            dest, n = self.objects.quarantine_dir / path.name, 0
+            while os.path.lexists(dest):
+                n += 1
+                dest = self.objects.quarantine_dir / f"{path.name}.{n}"
+            os.rename(path, dest)
+
     def put(self, key: str, entry: dict[str, Any]) -> None:
         """Record `entry` for `key`; call only after its objects are published."""
+        self._set_aside(self.entry_path(key))
         write_atomic(self.entry_path(key), canonical_json(entry), self.objects.tmp)
 
     def drop(self, key: str) -> None:
         """Forget `key` (its objects stay until gc)."""
+        self._set_aside(self.entry_path(key))
         with contextlib.suppress(FileNotFoundError):
             self.entry_path(key).unlink()
 
@@ -206,6 +218,7 @@ class ActionCache:
 
     def write_ref(self, kind: str, name: str, doc: dict[str, Any]) -> None:
         self._ref_name(name)
+        self._set_aside(self.refs / kind / f"{name}.json")
         write_atomic(self.refs / kind / f"{name}.json", canonical_json(doc), self.objects.tmp)
 
     def iter_refs(self, damaged: list[str] | None = None) -> Iterator[tuple[str, str, dict[str, Any]]]:
