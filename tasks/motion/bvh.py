@@ -178,10 +178,6 @@ def _motion_header(lines: list[str], start: int, cut_mid_token: bool) -> tuple[i
     if not (MIN_FRAME_TIME <= frame_time <= MAX_FRAME_TIME):
         raise bad(ln, f"frame time {_show(raw)} s, expected {MIN_FRAME_TIME:g} to {MAX_FRAME_TIME:g} s "
                       f"({1 / MAX_FRAME_TIME:g} to {1 / MIN_FRAME_TIME:g} frames per second)")
-    cap = limit("SPINUP_MAX_BVH_SECONDS", int(MAX_DURATION_S))
-    if n_frames * frame_time > cap:
-        raise bad(ln, f"{n_frames} frames of {_show(raw)} s last {n_frames * frame_time:.0f} s, over the limit of "
-                      f"{cap} s; set SPINUP_MAX_BVH_SECONDS to raise it, or cut the motion shorter")
     return n_frames, frame_time, i
 
 
@@ -230,6 +226,10 @@ def parse_bvh(data: bytes | str) -> Bvh:
     if n_frames > cap:
         raise _fail(f"'Frames: {n_frames}' is over the limit of {cap} frames; set SPINUP_MAX_BVH_FRAMES "
                     "to raise it, or cut the motion shorter")
+    cap = limit("SPINUP_MAX_BVH_SECONDS", int(MAX_DURATION_S))
+    if n_frames * frame_time > cap:
+        raise _fail(f"{n_frames} frames of {frame_time:g} s last {n_frames * frame_time:.0f} s, over the limit of "
+                    f"{cap} s; set SPINUP_MAX_BVH_SECONDS to raise it, or cut the motion shorter")
 
     names, channels = hp.names, hp.channels
     n_ch = sum(len(c) for c in channels)
