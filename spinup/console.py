@@ -45,7 +45,7 @@ class Console:
             self._print(ev["message"])
             return
         if ev["event"] == "warning":
-            self._print(f"{'warning':<9} {ev['task']:<22} {ev['target']:<20} {ev['message']}")
+            self._print(f"{'warning':<9} {ev['task']:<22} {ev['target']:<20} {shown(str(ev['message']), 400)}")
             return
         if ev["event"] != "start":
             self._finished.add((ev["task"], ev["target"]))

@@ -153,6 +153,10 @@ def test_a_pin_name_with_a_trailing_newline_is_refused(textjob: TextJob):
                   pin="rel\n")
     assert not (textjob.root / ".spinup" / "refs" / "pins").exists()
     assert not is_digest("0" * 32 + "\n")
+    from spinup.job import Character  # job names: pydantic's Rust regex, where "$" is the end of the text
+
+    with pytest.raises(ValueError):
+        Character(name="a\n", drawing="d.png")
 
 
 def test_ansi_escapes_in_a_path_are_escaped(textjob: TextJob):

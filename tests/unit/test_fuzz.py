@@ -97,7 +97,10 @@ repeat = 2
 """
 JOB_TOKENS = ["[[characters]]", "[[motions]]", "[params.wf_upper]", "[options]", "name", "=", '"', "'", "a",
               "drawing", "../../etc/passwd", "/etc/passwd", "repeat", "-1", "1e9", "true", "[", "]", "\n", "preset",
-              "workflow", '"os"', '"tiny"', "cameras", "{}", "\0", "\\u0000", "é"]
+              "workflow", '"os"', '"tiny"', "cameras", "{}", "\0", "\\u0000", "é",
+              # issue 30: modules as workflows, cameras out of range, deep nesting, names with newlines
+              '"this"', '"tests.regress.fixture_wf"', "[[cameras]]", "azimuth", "400", "elevation", "x = " + "[" * 40,
+              "{a=" * 40, '"a\\n"', "\x1b[31m"]
 
 
 @FUZZ(N_CASES["job"])
