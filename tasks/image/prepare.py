@@ -211,14 +211,14 @@ def prepare(
     rgb, alpha = read_rgba(drawing, "drawing")
     h, w = rgb.shape[:2]
     given = read_mask(mask, "mask", (w, h)) if mask is not None else None
+    if given is None and (alpha is None or alpha.min() == 255):  # choose_mask will segment the photo
+        check_segmentable(w, h)
     tree, xy = None, None
     if joints is not None and set(joint_names(joints, "joints")) <= set(JOINT_NAMES):  # the biped, as before
         xy = joints_array(read_joints(joints, (w, h), "joints"))
     elif joints is not None:  # any other joint tree (tasks.common.joint_tree): a quadruped, a six-armed bug, ...
         tree = read_tree(joints, (w, h), "joints")
         xy = tree_array(tree)
-    if given is None and (alpha is None or alpha.min() == 255):  # choose_mask will segment the photo
-        check_segmentable(w, h)
     fg, source, seen = choose_mask(rgb, alpha, given, params)
     if source == "segmentation":
         check_segmentation(fg)
