@@ -37,6 +37,10 @@ if TYPE_CHECKING:
 # An automatic mask smaller than this share of the photo is specks; larger than the other, not a drawing.
 MIN_CHARACTER_SHARE = 0.0005
 MAX_CHARACTER_SHARE = 0.9
+# A photo segmentation reads must be this wide on its short side and no longer than this many times
+# that on its long side (a 40000 x 1 strip scales to zero rows at the working size: an OpenCV assertion).
+MIN_SEGMENT_SIDE = 32
+MAX_SEGMENT_ASPECT = 16
 
 
 class PrepareParams(Params):
@@ -121,6 +125,14 @@ def choose_mask(rgb: np.ndarray, alpha: np.ndarray | None, given: np.ndarray | N
         seg = segment(rgb, p.seg_work_size, p.seg_block, p.seg_offset, gap=p.seg_gap, holes=p.seg_holes,
                       faint=p.seg_method == "faint")
     return MaskChoice(seg.mask, "segmentation", seg.characters, p.seg_method)
+
+
+def check_segmentable(w: int, h: int) -> None:
+    """Refuse a w x h photo too thin or too elongated for automatic segmentation, before it runs."""
+    if min(w, h) < MIN_SEGMENT_SIDE or max(w, h) > MAX_SEGMENT_ASPECT * min(w, h):
+        raise InputError(f"drawing: the image is {w}x{h} pixels; automatic segmentation needs at least "
+                         f"{MIN_SEGMENT_SIDE} pixels on each side and sides within {MAX_SEGMENT_ASPECT}:1; "
+                         "crop the photo, or pass a mask")
 
 
 def check_segmentation(fg: np.ndarray) -> None:
@@ -218,6 +230,8 @@ def prepare(
     rgb, alpha = read_rgba(drawing, "drawing")
     h, w = rgb.shape[:2]
     given = read_mask(mask, "mask", (w, h)) if mask is not None else None
+    if given is None and (alpha is None or alpha.min() == 255):  # choose_mask will segment the photo
+        check_segmentable(w, h)
     tree, xy = None, None
     if joints is not None and set(joint_names(joints, "joints")) <= set(JOINT_NAMES):  # the biped, as before
         xy = joints_array(read_joints(joints, (w, h), "joints"))
