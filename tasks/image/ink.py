@@ -11,6 +11,9 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     import numpy as np
 
+# local_mean blurs wider than this many pixels on a grid coarsened by sigma // COARSE_SIGMA (same result
+# to a fraction of a level: the mean is smooth at that scale; 12x faster at the paper's 50 px).
+COARSE_SIGMA = 6.0
 # Ink closer than this to a stroke's strongest pixel, in units of that contrast, is the stroke's soft edge.
 HALF_COVERAGE = 0.5
 # Connected ink smaller than this share of the working image's area is paper grain or JPEG noise.
@@ -24,6 +27,8 @@ RULED_FAMILY = 3
 RULED_COVER = 0.7
 # A line where a family's spacing predicts one is ruled when ink lies along this share of it.
 LATTICE_COVER = 0.35
+# Hough lines this close (pixels) are one ruling; rulings closer than this (pixels) are no lattice.
+LATTICE_MERGE, LATTICE_MIN_STEP = 6.0, 10.0
 
 
 def local_mean(img: np.ndarray, known: np.ndarray, sigma: float) -> tuple[np.ndarray, np.ndarray]:
@@ -33,9 +38,18 @@ def local_mean(img: np.ndarray, known: np.ndarray, sigma: float) -> tuple[np.nda
     import numpy as np
 
     w = known.astype(np.float32)
-    wsum = cv2.GaussianBlur(w, (0, 0), sigma)
     wimg = img.astype(np.float32) * (w[:, :, None] if img.ndim == 3 else w)
-    acc = cv2.GaussianBlur(wimg, (0, 0), sigma).reshape(img.shape)
+    f = int(sigma // COARSE_SIGMA)
+    if f >= 2:  # a wide mean is as well taken on a coarse grid: blur there, interpolate back
+        h, w_ = known.shape
+        size = (max(w_ // f, 1), max(h // f, 1))
+        small_w, small_img = (cv2.resize(a, size, interpolation=cv2.INTER_AREA) for a in (w, wimg))
+        wsum = cv2.resize(cv2.GaussianBlur(small_w, (0, 0), sigma / f), (w_, h), interpolation=cv2.INTER_LINEAR)
+        acc = cv2.resize(cv2.GaussianBlur(small_img, (0, 0), sigma / f), (w_, h),
+                         interpolation=cv2.INTER_LINEAR).reshape(img.shape)
+    else:
+        wsum = cv2.GaussianBlur(w, (0, 0), sigma)
+        acc = cv2.GaussianBlur(wimg, (0, 0), sigma).reshape(img.shape)
     den = np.maximum(wsum, 1e-6)
     return acc / (den[:, :, None] if img.ndim == 3 else den), wsum
 
@@ -77,15 +91,16 @@ def drop_specks(ink: np.ndarray, min_area: int) -> np.ndarray:
     return keep[lab]
 
 
-def ruled_lines(ink: np.ndarray, sheet: np.ndarray | None = None) -> np.ndarray:
+def ruled_lines(ink: np.ndarray, sheet: np.ndarray | None = None, fill: bool = False) -> np.ndarray:
     """Find the straight lines of (H, W) bool `ink` that run across most of the sheet (ruled or squared
     paper, a margin); returns their (H, W) bool footprint, less where drawn ink crosses them.
 
     A homography keeps lines straight, so a full-image Hough transform finds them even on a photo
     taken at a slant; a character's straight stroke is rarely that long, and never one of a family
-    of parallels. Coverage is measured on the (H, W) bool `sheet` (None: the whole photo), and a
-    family's missing members (lines faded in a shadow, cut by the drawing) are filled in where the
-    ruling's spacing predicts them and some ink lies along them (tasks.image.ink.lattice).
+    of parallels. Coverage is measured on the (H, W) bool `sheet` (None: the whole photo). With
+    `fill`, a family's missing members (lines faded in a shadow, cut by the drawing) are added where
+    the ruling's spacing predicts them and some ink lies along them (`lattice`; on bold drawings it
+    removed more of the drawing than of the ruling, so only the faint path asks for it).
     """
     import cv2
     import numpy as np
@@ -111,7 +126,7 @@ def ruled_lines(ink: np.ndarray, sheet: np.ndarray | None = None) -> np.ndarray:
         # Lines through a dense drawing collect votes too; a sheet's line has ink along most of its length.
         if cover is not None and cover >= RULED_COVER:
             kept.append((float(rho[i]), float(theta[i])))
-    for r, t in kept + lattice(kept, near, on, votes):
+    for r, t in kept + (lattice(kept, near, on, votes) if fill else []):
         c, s_ = np.cos(t), np.sin(t)
         far = max(h, w) * 2
         a = (int(round(c * r - far * s_)), int(round(s_ * r + far * c)))
@@ -155,16 +170,18 @@ def lattice(kept: list[tuple[float, float]], near: np.ndarray, on: np.ndarray, l
         rest = [rt for rt in rest if rt not in fam]
         # One line per ruling: Hough votes several (rho, theta) per drawn line.
         fam.sort()
-        lines: list[tuple[float, float]] = []
-        for r, t in fam:
-            if lines and r - lines[-1][0] < 4.0:
-                continue
-            lines.append((r, t))
+        groups: list[list[tuple[float, float]]] = []
+        for r, t in fam:  # both edges of a thick ruling: one line, their mean
+            if groups and r - groups[-1][-1][0] < LATTICE_MERGE:
+                groups[-1].append((r, t))
+            else:
+                groups.append([(r, t)])
+        lines = [(float(np.mean([r for r, _ in g])), float(np.mean([t for _, t in g]))) for g in groups]
         if len(lines) < 2:
             continue
         gaps = np.diff([r for r, _ in lines])
         step = float(np.median(gaps))
-        if step < 6.0:
+        if step < LATTICE_MIN_STEP:
             continue
         cand = []
         for (r0, t0_), (r1, t1), g in zip(lines, lines[1:], gaps):

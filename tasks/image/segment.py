@@ -238,11 +238,15 @@ def segment(rgb: np.ndarray, work_size: int = 1000, block: int = 51, offset: flo
     inner = inner_sheet(sheet)
     ink = faint_ink(flatten(small.min(axis=2), sheet), inner) if faint else ink_map(small, block, offset)
     ink &= inner
-    ink &= ~ruled_lines(ink, None if sheet.all() else inner)
+    ruled = ruled_lines(ink, None if sheet.all() else inner, fill=faint)
+    ink &= ~ruled
     if close:
         ink = cv2.morphologyEx(ink.astype(np.uint8), cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8),
                                iterations=close) > 0
-    ink |= coloured(small, ink, COLOUR_SIGMA * max(ink.shape), None if sheet.all() else inner)
+    col = coloured(small, ink, COLOUR_SIGMA * max(ink.shape), None if sheet.all() else inner)
+    if faint and ruled.any():  # a coloured ruling is no fill either (in a filled drawing, though, this cuts fills)
+        col &= cv2.dilate(ruled.astype(np.uint8), np.ones((3, 3), np.uint8), iterations=2) == 0
+    ink |= col
     fg = fill_from_border(ink)
     first = pick_component(fg)[0]
     if first.any():
