@@ -181,9 +181,6 @@ def segment_auto(rgb: np.ndarray, work_size: int = 1000, block: int = 51, offset
     ok = [n for n in cands if why[n] is None]
     if len(ok) < 2 or iou(cands["ink"].mask, cands["net"].mask) < AGREE_IOU:
         add("faint", segment(rgb, work_size, block, offset, gap=gap, holes=holes, faint=True))
-    crowd = max(c.characters for c in cands.values())
-    if crowd >= MANY_MARKS:  # text or a pattern: no method's region is one drawing
-        why = {n: w or f"the sheet holds {crowd} alike marks (text or a pattern)" for n, w in why.items()}
     name, how = pick(cands, why, rgb)
     report = tuple(describe(n, cands[n], why[n]) for n in cands)
     if name is None:

@@ -122,11 +122,15 @@ def segment_net(rgb: np.ndarray, weights: Path | None = None, flip: bool = True,
     from tasks.common.raster import resize_mask
     from tasks.common.torch_model import torch_threads
     from tasks.image.segment import Segmentation, shrink
+    from tasks.image.sheet import find_sheet, inner_sheet
 
     torch.set_num_threads(min(torch.get_num_threads(), torch_threads()))
     model = resolve_weights(weights)
     small = shrink(rgb, WORK_SIZE)
-    prob = probability(model, small, flip)
+    prob = probability(model, rgb, flip)  # from the full photo: faint strokes are widened before it shrinks
+    sheet = find_sheet(small)
+    if not sheet.all():  # the table beside the sheet is never the character (the net sometimes thinks so)
+        prob = prob * (resize_mask(inner_sheet(sheet), prob.shape) > 0)
     mask, count = mask_from_probability(small, prob, threshold, reach)
     return Segmentation(resize_mask(mask, rgb.shape[:2]), count)
 

@@ -105,6 +105,12 @@ def pad16(x: np.ndarray) -> tuple[np.ndarray, tuple[int, int]]:
     return np.pad(x, ((0, 0), (0, H - h), (0, W - w)), mode="edge"), (h, w)
 
 
+# A photo shrunk more than 2 x KEEP_STROKES-fold to the network's size has its dark strokes widened first
+# (a min filter of shrink / KEEP_STROKES pixels): training photos are shrunk about 1.25-fold, where a
+# faint 1-px line still shows; a 2000-px phone photo is shrunk 4-fold, where it would not.
+KEEP_STROKES = 1.5
+
+
 def to_input(rgb: np.ndarray, size: int) -> tuple[np.ndarray, tuple[int, int]]:
     """Shrink (or enlarge) an (H, W, 3) uint8 photo to long side `size`: the padded (4, H16, W16) float32
     input and the (h, w) of the unpadded part."""
@@ -113,7 +119,11 @@ def to_input(rgb: np.ndarray, size: int) -> tuple[np.ndarray, tuple[int, int]]:
 
     h, w = net_size(rgb.shape[:2], size)
     interp = cv2.INTER_AREA if max(rgb.shape[:2]) > size else cv2.INTER_LINEAR
-    small = cv2.resize(np.ascontiguousarray(rgb), (w, h), interpolation=interp)
+    rgb = np.ascontiguousarray(rgb)
+    k = int(max(rgb.shape[:2]) / size / KEEP_STROKES)
+    if k >= 2:  # widen dark strokes first, so a 1-px line keeps its contrast when the photo shrinks k-fold
+        rgb = cv2.erode(rgb, np.ones((k, k), np.uint8))
+    small = cv2.resize(rgb, (w, h), interpolation=interp)
     return pad16(features(small))
 
 
