@@ -162,9 +162,11 @@ def cmd_report(args) -> int:
     from spinup import runs
     from spinup.report import write_report
 
-    page, rows = write_report(runs.load(args.job, args.targets), open_store(args), args.dest)
-    missing = sum(not r.built for r in rows)
-    print(f"report: {page} ({len(rows)} tasks, {len(rows) - missing} built" + (f", {missing} not built yet)" if missing else ")"))
+    rep = write_report(runs.load(args.job, args.targets), open_store(args), args.dest)
+    rows, missing = rep.rows, sum(not r.built for r in rep.rows)
+    if not rep.viewer_built:
+        print("note: the 3D viewer is not built (make viewer: Node.js and npm); the page shows the drawings and clips")
+    print(f"report: {rep.page} ({len(rows)} tasks, {len(rows) - missing} built" + (f", {missing} not built yet)" if missing else ")"))
     return 0
 
 

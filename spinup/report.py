@@ -2,7 +2,9 @@
 
 The page knows no stage: for every task of the job it shows the key, whether it is built, its
 seconds, parameters and log, and its output files by kind (images and GIFs inline, MP4s as
-videos, small JSON/text inline). Everything it shows is copied under DIR, linked relatively, and
+videos, small JSON/text inline). A workflow that names a drawing, a model and clips (`VIEWER`)
+also gets, per character, the drawing | a 3D viewer of each animated model | the clips
+(spinup/report_viewer.py). Everything it shows is copied under DIR, linked relatively, and
 nothing is fetched from elsewhere (no scripts, fonts or styles from a network).
 """
 
@@ -14,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from spinup import report_viewer as viewer
 from spinup.errors import StoreError
 
 IMAGES = (".png", ".jpg", ".jpeg", ".gif")
@@ -62,14 +65,10 @@ def _pick(entries: dict[str, Any]) -> tuple[list[str], list[str], int]:
     return shown, texts[:4], len(names) - len(shown) - len(texts[:4])
 
 
-def collect(loaded, store, dest: Path) -> list[Row]:
+def collect(loaded, store, dest: Path, done: dict[str, Any]) -> list[Row]:
     """Copy what the page shows under `dest/files/` and return one row per selected task."""
-    from spinup.scheduler import Planner
     from store.objects import write_inside
 
-    if not store.exists():
-        raise StoreError(f"no store at {store.root}; run spinup make first")
-    done = Planner(store).probe(loaded.nodes)
     rows = []
     for node in loaded.nodes:
         o = done[node.id]
@@ -136,28 +135,53 @@ def _task_html(r: Row) -> str:
     return "\n".join(parts)
 
 
-def render_html(job_path: Path, rows: list[Row]) -> str:
-    """Return the report page for `rows`, grouped by the first part of each target."""
+def render_html(job_path: Path, rows: list[Row], panels: list[viewer.Panel] = (), live: bool = False) -> str:
+    """Return the report page for `rows` (and the characters' viewer `panels`), grouped by the first part
+    of each target; `live`: the viewer script is there."""
     groups: dict[str, list[Row]] = {}
     for r in rows:
         groups.setdefault(r.target.split("/")[0], []).append(r)
+    by_char = {p.character: p for p in panels}
     body = [f"<h1>spinup report</h1><p class='meta'>job {_e(job_path)} · {len(rows)} tasks, "
-            f"{sum(r.built for r in rows)} built</p>", _summary(rows),
-            "<p>" + " · ".join(f"<a href='#g-{_e(g)}'>{_e(g)}</a>" for g in groups) + "</p>"]
+            f"{sum(r.built for r in rows)} built</p>"]
+    if panels:
+        body.append(f"<p>{viewer.NOTE}</p>")
+    body += [_summary(rows), "<p>" + " · ".join(f"<a href='#g-{_e(g)}'>{_e(g)}</a>" for g in groups) + "</p>"]
     for g, rs in groups.items():
         body.append(f"<h2 id='g-{_e(g)}'>{_e(g)}</h2>")
+        if g in by_char:
+            body.append(viewer.panel_html(by_char[g], live))
         body.extend(_task_html(r) for r in rs)
+    body.append(viewer.scripts_html(panels, live))
     return ("<!doctype html><html><head><meta charset='utf-8'><title>spinup report</title>"
-            f"<style>{_STYLE}</style></head><body>\n" + "\n".join(body) + "\n</body></html>\n")
+            f"<style>{_STYLE}{viewer.STYLE if panels else ''}</style></head><body>\n" + "\n".join(body)
+            + "\n</body></html>\n")
 
 
-def write_report(loaded, store, dest: Path) -> tuple[Path, list[Row]]:
-    """Write `dest/index.html` (and the files it shows) for the loaded job; return its path and rows."""
+@dataclass
+class Report:
+    """What `write_report` wrote."""
+
+    page: Path
+    rows: list[Row]
+    panels: list[viewer.Panel]
+    viewer_built: bool  # False: the page says how to build the 3D viewer instead of showing it
+
+
+def write_report(loaded, store, dest: Path) -> Report:
+    """Write `dest/index.html` (and the files it shows) for the loaded job."""
+    from spinup.scheduler import Planner
+
+    if not store.exists():
+        raise StoreError(f"no store at {store.root}; run spinup make first")
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
-    rows = collect(loaded, store, dest)
+    done = Planner(store).probe(loaded.nodes)
+    rows = collect(loaded, store, dest, done)
+    panels = viewer.collect_panels(loaded, store, dest, done)
+    live = bool(panels) and viewer.copy_bundle(dest)
     page = dest / "index.html"
     tmp = dest / "index.html.part"
-    tmp.write_text(render_html(loaded.job.path, rows), encoding="utf-8")
+    tmp.write_text(render_html(loaded.job.path, rows, panels, live), encoding="utf-8")
     tmp.replace(page)
-    return page, rows
+    return Report(page, rows, panels, live or not panels)

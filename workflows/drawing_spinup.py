@@ -29,9 +29,15 @@ from spinup.task import get_task
 from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
 from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
 
-# `spinup export` also copies these under readable names: DIR/animations/char1_dab_front.gif, ...
-EXPORTS = {"encode": {"animation.gif": "animations/{name}.gif", "animation.mp4": "animations/{name}.mp4",
-                      "strip.gif": "animations/{name}_strip.gif"}}
+# `spinup export` also copies these to paths of the target as written (spinup.runs.readable_path):
+# DIR/animations/char1/jumping_jacks/front.gif, .../front.mp4, .../strips/front.gif
+EXPORTS = {"encode": {"animation.gif": "animations/{target}.gif", "animation.mp4": "animations/{target}.mp4",
+                      "strip.gif": "animations/{parent}/strips/{leaf}.gif"}}
+# `spinup report` shows per character the drawing | each motion's animated mesh in a 3D viewer | its clips.
+# The GLBs as exported: the scene is Y-up in Blender's own axes, which the glTF exporter (export_yup) turns
+# into -z up; their vertex colours are the drawing's sRGB values in glTF's linear slot (spinup/report_viewer.py).
+VIEWER = {"drawing": ("prepare", "drawing.png"), "model": ("retarget", "animated.glb"),
+          "clip": ("encode", "animation.mp4"), "up": "-z", "colours": "srgb"}
 SHIPPED_WEIGHTS = Path(__file__).resolve().parents[1] / "tasks" / "weights" / "contour_ffc.pt"
 
 

@@ -19,7 +19,7 @@ from spinup.graph import Graph, Source
 from spinup.job import Job
 from spinup.task import get_task
 from workflows import drawing_spinup as base
-from workflows.drawing_spinup import EXPORTS, Options  # noqa: F401  (the same options and exports)
+from workflows.drawing_spinup import EXPORTS, VIEWER, Options  # noqa: F401  (the same options, exports, viewer)
 from workflows.presets import PRESETS  # noqa: F401
 
 CHECK_TASKS = ("check_prepare", "check_mesh", "check_style", "check_motion", "check_clip")
