@@ -5,10 +5,12 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 SPINUP := $(VENV)/bin/spinup
 JOBS   ?= 2
+VIEWER := spinup/viewer
+VIEWER_JS := $(VIEWER)/dist/viewer.js
 
-.PHONY: install browser demo paper test test-all regress regress-update bench weights weights-keypoints weights-segment eval-contour clean-store
+.PHONY: install viewer browser demo paper test test-all regress regress-update bench weights weights-keypoints weights-segment eval-contour clean-store
 
-install: $(STAMP)
+install: $(STAMP) $(VIEWER_JS)
 
 $(PY):
 	@$(PYTHON) -c 'import sys; assert sys.version_info[:2] == (3, 11), "spinup needs Python 3.11 (bpy 5.0.1); found " + sys.version.split()[0]'
@@ -27,21 +29,33 @@ paper: $(STAMP)
 	cp out/paper/build/paper/paper_index/* out/paper/
 	@echo "figures: $(CURDIR)/out/paper/index.html"
 
+# The report's 3D viewer: three.js from the npm registry at the versions and sha512 integrity hashes of
+# package-lock.json (npm ci refuses a tarball that does not match them; no install scripts run), bundled
+# by esbuild into one classic script; the bundle's SHA-256 is checked against viewer.sha256 too.
+viewer: $(VIEWER_JS)
+
+$(VIEWER_JS): $(VIEWER)/package.json $(VIEWER)/package-lock.json $(VIEWER)/src/viewer.js $(VIEWER)/viewer.sha256
+	@command -v npm >/dev/null || { echo "the report's 3D viewer needs Node.js and npm: sudo apt-get install nodejs npm" >&2; exit 1; }
+	cd $(VIEWER) && npm ci --ignore-scripts --no-audit --no-fund --loglevel=error && npm run --silent build
+	@cd $(VIEWER) && sha256sum --quiet -c viewer.sha256 || { rm -f dist/viewer.js; \
+	  echo "$(VIEWER_JS) is not the pinned build (viewer.sha256); after changing src/viewer.js on purpose: cd $(VIEWER) && sha256sum dist/viewer.js > viewer.sha256" >&2; exit 1; }
+
 # The report test opens pages in a real browser: Debian's chromium, installed when missing.
 browser:
 	@command -v chromium >/dev/null || { [ "$$(id -u)" = 0 ] && apt-get update -qq && apt-get install -y -qq chromium >/dev/null; } \
 	  || { echo "the tests need Chromium: sudo apt-get install chromium" >&2; exit 1; }
 
-demo: $(STAMP)
+demo: $(STAMP) $(VIEWER_JS)
 	$(SPINUP) make workflows/demo.toml -j $(JOBS)
 	$(SPINUP) export workflows/demo.toml out/demo
 	$(SPINUP) report workflows/demo.toml out/demo/report
-	@echo "animations: $(CURDIR)/out/demo/animations/ (every stage: out/demo/<target>/<task>/; report: out/demo/report/index.html; store: $(CURDIR)/.spinup)"
+	@echo "animations: $(CURDIR)/out/demo/animations/CHAR/MOTION/CAMERA.gif|.mp4 (every stage: out/demo/<target>/<task>/; store: $(CURDIR)/.spinup)"
+	@echo "report (3D viewer, drawings, clips): file://$(CURDIR)/out/demo/report/index.html"
 
-test: $(STAMP) browser
+test: $(STAMP) $(VIEWER_JS) browser
 	$(PY) -m pytest -q -m "not slow"
 
-test-all: $(STAMP) browser
+test-all: $(STAMP) $(VIEWER_JS) browser
 	$(PY) -m pytest -q
 
 # Cached regression checks (also part of `make test`): workflows/regress.toml through the engine into

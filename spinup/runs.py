@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
-from spinup.errors import StoreError
+from spinup.errors import JobError, StoreError
 from spinup.graph import Graph, Node
 from spinup.job import Job, load_job, workflow_module
 from spinup.scheduler import Outcome, Planner, Scheduler
@@ -171,12 +171,15 @@ def explain(loaded: Loaded, store: Store) -> list[tuple[Node, str, str]]:
 
 
 def export(loaded: Loaded, store: Store, dest: Path) -> tuple[list[Path], list[Node]]:
-    """Copy finished outputs to ``dest/<target>/<task>/``; return (files written, nodes not built).
+    """Copy finished outputs to ``dest/<target>/<task>/`` and the workflow's EXPORTS to their readable
+    paths; return (files written, nodes not built).
 
     Each file is written atomically (a temp file renamed over the old one), never through a
     symlink found under `dest` and never outside it."""
     if not store.exists():
         raise StoreError(f"no store at {store.root}; run spinup make first")
+    exports = getattr(workflow_module(loaded.job), "EXPORTS", {})
+    planned = readable_paths(loaded.graph, exports)  # every clash is refused before anything is written
     done = Planner(store).probe(loaded.nodes)
     written, missing = [], []
     dest = Path(dest)
@@ -189,24 +192,50 @@ def export(loaded: Loaded, store: Store, dest: Path) -> tuple[list[Path], list[N
         store.objects.materialize({f"{prefix}/{rel}": m for rel, m in o.outputs["entries"].items()}, dest,
                                   link=False)
         written.extend(dest / prefix / rel for rel in o.outputs["entries"])
-        written.extend(_readable_copies(loaded, node, dest / prefix, dest))
+        written.extend(_readable_copies(planned.get(node.id, {}), dest / prefix, dest))
     return written, missing
 
 
-def readable_name(target: str) -> str:
-    """Flatten a target ("char/motion/camera") into one file name, injectively: parts are joined by
-    "_" and an "_" inside a part is doubled ("a_b"+"c" -> "a__b_c", "a"+"b_c" -> "a_b__c"); since a
-    name never starts with "_", no two targets share a name."""
-    return "_".join(part.replace("_", "__") for part in target.split("/"))
+def readable_path(pattern: str, target: str) -> str:
+    """Fill an EXPORTS pattern from a target as written: {target} is the target ("char1/jumping_jacks/
+    front"), {parent} all of it but the last part, {leaf} the last part."""
+    parent, _, leaf = target.rpartition("/")
+    return "/".join(part for part in pattern.format(target=target, parent=parent, leaf=leaf).split("/") if part)
 
 
-def _readable_copies(loaded: Loaded, node: Node, folder: Path, dest: Path) -> list[Path]:
-    """Copy the files the workflow's EXPORTS names ({task: {file: "pattern with {name}"}}) to readable paths."""
+def readable_paths(graph: Graph, exports: dict[str, dict[str, str]]) -> dict[str, dict[str, str]]:
+    """Return {node id: {output file: readable path}} for every node of the graph, or raise JobError when
+    two would share a path, one path is a folder of another, or a path lies in the tree of a target.
+
+    Names hold no "/" (spinup.job.NAME), so a pattern that keeps every part of the target as a folder
+    (or a fixed suffix of the last part) never clashes; this check makes that a guarantee for any pattern."""
+    out: dict[str, dict[str, str]] = {}
+    owner: dict[str, str] = {}
+    for node in graph.nodes.values():
+        for rel, pattern in exports.get(node.task, {}).items():
+            path = readable_path(pattern, node.target)
+            if path in owner:
+                raise JobError(f"spinup export would write {owner[path]} and {node.id}:{rel} both to {path}")
+            owner[path] = f"{node.id}:{rel}"
+            out.setdefault(node.id, {})[rel] = path
+    tops = {n.target.split("/")[0] for n in graph.nodes.values()}
+    for path, who in owner.items():
+        parts = path.split("/")
+        if parts[0] in tops:
+            raise JobError(f"spinup export writes {who} to {path}, inside the outputs of target {parts[0]!r}; "
+                           "rename that target")
+        folder = next(("/".join(parts[:i]) for i in range(1, len(parts)) if "/".join(parts[:i]) in owner), None)
+        if folder is not None:
+            raise JobError(f"spinup export would write {owner[folder]} to {folder}, a folder of {path} ({who})")
+    return out
+
+
+def _readable_copies(paths: dict[str, str], folder: Path, dest: Path) -> list[Path]:
+    """Copy a node's exported files ({file: readable path}, from `readable_paths`) to their readable paths."""
     from store.objects import write_inside
 
-    exports = getattr(workflow_module(loaded.job), "EXPORTS", {}).get(node.task, {})
     out = []
-    for rel, pattern in exports.items():
+    for rel, path in paths.items():
         if (folder / rel).is_file() and not (folder / rel).is_symlink():
-            out.append(write_inside(dest, pattern.format(name=readable_name(node.target)), folder / rel, link=False))
+            out.append(write_inside(dest, path, folder / rel, link=False))
     return out

@@ -41,6 +41,5 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         "render": {"max_frames": 6, "preview_size": 64},
         "train_texture": {"steps": 120, "eval_every": 40, "batch": 16},
         "train_outline": {"steps": 120, "eval_every": 40, "batch": 16},
-        "encode": {"gif_size": 64},
     },
 }

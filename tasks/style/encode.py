@@ -25,7 +25,9 @@ class EncodeParams(Params):
     mp4: bool = Field(True, description="write animation.mp4 (H.264, yuv420p: plays in browsers)")
     png: bool = Field(True, description="write the PNG sequence png/{i:04d}.png")
     strip: bool = Field(True, description="also write strip.gif: drawing | unstylized | stylized")
-    gif_size: int = Field(320, ge=32, le=2048, description="side of each GIF panel, pixels")
+    gif_size: int | None = Field(None, ge=32, le=2048, description="height of the GIF and of each strip panel, "
+                                 "pixels (default: the rendered frames' side, as the MP4 and PNGs are; smaller "
+                                 "makes smaller files)")
     background: tuple[int, int, int] = Field((255, 255, 255), description="background colour, 8-bit RGB")
 
 
@@ -92,7 +94,7 @@ def encode(ctx: TaskContext, params: EncodeParams, stylized: Path, frames: Path,
         written.append("animation.mp4")
     if params.strip:
         side = max(read_index(frames)["size"], clip[0].shape[0])
-        small = params.gif_size
+        small = params.gif_size or clip[0].shape[0]
         drawing = resize_to_height(panel(read_prepared(prepared)[0], side), small)
         strip = []
         for i, f in enumerate(clip):
@@ -100,7 +102,7 @@ def encode(ctx: TaskContext, params: EncodeParams, stylized: Path, frames: Path,
             plain = composite_over_white(color, mask.astype(np.uint8) * 255, params.background)
             strip.append(np.concatenate([drawing, resize_to_height(panel(plain, side), small),
                                          resize_to_height(panel(f, side), small)], 1))
-        write_gif(ctx.out / "strip.gif", strip, fps, params.gif_size)
+        write_gif(ctx.out / "strip.gif", strip, fps)  # its panels are already `small` high
         written.append("strip.gif")
     (ctx.out / "encode.json").write_text(json.dumps({"frames": n, "fps": fps, "files": written}, indent=2) + "\n")
 

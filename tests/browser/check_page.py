@@ -3,7 +3,7 @@
     python -m tests.browser.check_page DIR/index.html SCREENSHOT.png
 
 Prints one JSON line: images that failed to decode, videos that cannot play, requests that left
-DIR, and the screenshot's pixel spread (a blank page has none).
+DIR, and the screenshot's pixel spread (a blank page has none). `check_viewer` drives the 3D viewer.
 """
 
 from __future__ import annotations
@@ -12,6 +12,13 @@ import json
 import shutil
 import sys
 from pathlib import Path
+
+
+# Headless, no GPU, nothing the browser does on its own that could leave the machine; WebGL (the report's
+# 3D viewer) through SwiftShader, Chromium's CPU rasteriser, since --disable-gpu leaves no other.
+ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+        "--disable-background-networking", "--disable-component-update", "--disable-sync",
+        "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--autoplay-policy=no-user-gesture-required"]
 
 
 def chromium() -> str:
@@ -23,6 +30,26 @@ def chromium() -> str:
     raise FileNotFoundError("no chromium on PATH; install Debian's chromium package (make test does)")
 
 
+# A video has decoded once it has a frame to show: readyState >= 2 now, or frames played. A playing,
+# looping clip drops back to readyState 1 for a moment at each wrap, so "now" alone would be a race.
+DECODED = "v => !v.error && v.videoWidth > 0 && (v.readyState >= 2 || v.currentTime > 0 || v.played.length > 0)"
+
+
+def media_failures(tab) -> tuple[list[str], list, list[int]]:
+    """Wait for the page's images and videos; return (images not decoded, [src, error code] of videos
+    not decoded, [image count, video count])."""
+    tab.wait_for_function("Array.from(document.images).every(i => i.complete)", timeout=30_000)
+    try:
+        tab.wait_for_function(f"Array.from(document.querySelectorAll('video')).every(v => ({DECODED})(v) || v.error)",
+                              timeout=30_000)
+    except Exception:  # noqa: BLE001 - reported as videos that cannot play
+        pass
+    bad_images = tab.evaluate("Array.from(document.images).filter(i => !(i.naturalWidth > 0)).map(i => i.src)")
+    bad_videos = tab.evaluate(f"Array.from(document.querySelectorAll('video')).filter(v => !({DECODED})(v))"
+                              ".map(v => [v.src, v.error ? v.error.code : null])")
+    return bad_images, bad_videos, tab.evaluate("[document.images.length, document.querySelectorAll('video').length]")
+
+
 def check(page: Path, screenshot: Path) -> dict:
     """Load `page`, wait for media, and return what a reader would notice is broken."""
     from playwright.sync_api import sync_playwright
@@ -31,20 +58,11 @@ def check(page: Path, screenshot: Path) -> dict:
     root = page.parent.as_uri()
     outside: list[str] = []
     with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=chromium(), args=["--no-sandbox", "--autoplay-policy=no-user-gesture-required"])
+        browser = p.chromium.launch(executable_path=chromium(), args=ARGS)
         tab = browser.new_page(viewport={"width": 1200, "height": 900})
         tab.on("request", lambda r: outside.append(r.url) if not r.url.startswith(root) else None)
         tab.goto(page.as_uri(), wait_until="load")
-        tab.wait_for_function("Array.from(document.images).every(i => i.complete)", timeout=30_000)
-        try:
-            tab.wait_for_function("Array.from(document.querySelectorAll('video')).every(v => v.readyState >= 2 || v.error)",
-                                  timeout=30_000)
-        except Exception:  # noqa: BLE001 - reported below as videos that cannot play
-            pass
-        bad_images = tab.evaluate("Array.from(document.images).filter(i => !(i.naturalWidth > 0)).map(i => i.src)")
-        bad_videos = tab.evaluate("Array.from(document.querySelectorAll('video')).filter(v => v.readyState < 2)"
-                                  ".map(v => [v.src, v.error ? v.error.code : null])")
-        counts = tab.evaluate("[document.images.length, document.querySelectorAll('video').length]")
+        bad_images, bad_videos, counts = media_failures(tab)
         tab.screenshot(path=str(screenshot), full_page=False)
         browser.close()
     import numpy as np

@@ -15,13 +15,8 @@ import json
 import sys
 from pathlib import Path
 
-from tests.browser.check_page import chromium
+from tests.browser.check_page import ARGS, chromium, media_failures
 
-# Headless, no GPU, nothing the browser does on its own that could leave the machine; WebGL through
-# SwiftShader, Chromium's CPU rasteriser (no GPU here, and --disable-gpu would otherwise leave none).
-ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-        "--disable-background-networking", "--disable-component-update", "--disable-sync",
-        "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--autoplay-policy=no-user-gesture-required"]
 BACKGROUND = (238, 238, 238)  # the viewer's clear colour (spinup/viewer/src/viewer.js)
 
 
@@ -125,16 +120,7 @@ def check(page: Path, shots: Path, drawing: tuple[Path, Path] | None = None) -> 
             tab.wait_for_function(f"window.spinupViewers[0].state().motion === {json.dumps(options[0])}")
         if drawing is not None:
             got["canvas"] = canvas_stats(shots / "pause_a.png", main_colours(*drawing))
-        tab.wait_for_function("Array.from(document.images).every(i => i.complete)", timeout=30_000)
-        try:
-            tab.wait_for_function("Array.from(document.querySelectorAll('video')).every(v => v.readyState >= 2 || v.error)",
-                                  timeout=30_000)
-        except Exception:  # noqa: BLE001 - reported below as videos that cannot play
-            pass
-        got["bad_images"] = tab.evaluate("Array.from(document.images).filter(i => !(i.naturalWidth > 0)).map(i => i.src)")
-        got["bad_videos"] = tab.evaluate("Array.from(document.querySelectorAll('video')).filter(v => v.readyState < 2)"
-                                         ".map(v => [v.src, v.error ? v.error.code : null])")
-        got["counts"] = tab.evaluate("[document.images.length, document.querySelectorAll('video').length]")
+        got["bad_images"], got["bad_videos"], got["counts"] = media_failures(tab)
         viewer.screenshot(path=str(shots / "viewer.png"))
         browser.close()
     got["refused_requests"] = refused

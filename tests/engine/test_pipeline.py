@@ -54,7 +54,7 @@ def test_tiny_pipeline_builds_then_caches(job: Path):
     assert (out / "m" / "front" / "render" / "preview.gif").stat().st_size > 0
     for f in ("animation.gif", "animation.mp4", "strip.gif", "png/0005.png"):
         assert (out / "m" / "front" / "encode" / f).stat().st_size > 0, f
-    for f in ("char1_m_front.gif", "char1_m_front.mp4", "char1_m_front_strip.gif"):
+    for f in ("char1/m/front.gif", "char1/m/front.mp4", "char1/m/strips/front.gif"):
         assert (job / "out" / "animations" / f).stat().st_size > 0, f
     # even the tiny preset's few training steps bring the rest-pose frame closer to the drawing
     drawing, mask = read_prepared(out / "prepare")

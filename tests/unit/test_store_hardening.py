@@ -272,16 +272,6 @@ def test_refs_and_keys_cannot_name_paths(st: Store):
     assert not (st.root.parent / "escape.json").exists()
 
 
-def test_readable_export_names_cannot_collide():
-    from spinup.runs import readable_name
-
-    assert readable_name("char1/dab/front") == "char1_dab_front"  # the documented names stay
-    assert readable_name("a_b/c/front") != readable_name("a/b_c/front")
-    names = ["a", "a_", "b", "b_c", "a_b", "c", "_"]
-    targets = {f"{x}/{y}/front" for x in names[:6] for y in names[:6]}
-    assert len({readable_name(t) for t in targets}) == len(targets)
-
-
 def test_sealed_object_mtime_is_still_the_sentinel(st: Store):
     d = st.objects.put_bytes(b"z")
     assert st.objects.path(d).stat().st_mtime_ns == SEALED_MTIME_NS
