@@ -29,8 +29,7 @@ STYLE = """
 .viewer [hidden]{display:none}
 .viewer{border:1px solid #ccd;border-radius:6px;padding:.6em;margin:.8em 0;background:#fbfbfd}
 .trio{display:flex;gap:14px;align-items:flex-start;flex-wrap:wrap}.trio figure{margin:0}
-.trio img.drawing,.trio .clip img,.trio .clip video{max-width:320px;max-height:480px;border:1px solid #eee;
-background:#fff}.trio canvas{border:1px solid #ddd;cursor:grab;display:block;touch-action:none}
+.trio img.drawing,.trio .clip img,.trio .clip video{width:300px;height:auto;border:1px solid #eee;background:#fff}.trio canvas{border:1px solid #ddd;cursor:grab;display:block;touch-action:none}
 .controls{display:flex;gap:8px;align-items:center;margin:4px 0}.controls input{flex:1}
 .clock{font:12px ui-monospace,monospace;color:#555;min-width:8em}.trio figcaption{max-width:480px}
 """
