@@ -80,12 +80,12 @@ def check(page: Path, shots: Path, drawing: tuple[Path, Path] | None = None) -> 
         # routes see http(s) only; every request, file:// included, is listed here
         tab.on("request", lambda r: outside.append(r.url) if not r.url.startswith(root) else None)
         tab.goto(page.as_uri(), wait_until="load")
-        tab.wait_for_function("window.spinupViewers && window.spinupViewers.length && window.spinupViewers"
-                              ".every(v => ['ready', 'error'].includes(v.el.dataset.state))", timeout=60_000)
+        viewer = tab.locator(".viewer").first
+        viewer.scroll_into_view_if_needed()  # a viewer starts when it comes near the screen
+        tab.wait_for_function("window.spinupViewers && window.spinupViewers.length && "
+                              "['ready', 'error'].includes(window.spinupViewers[0].el.dataset.state)", timeout=60_000)
         got["states"] = tab.evaluate("window.spinupViewers.map(v => v.state())")
         got["page_errors"] = errors
-        viewer = tab.locator(".viewer").first
-        viewer.scroll_into_view_if_needed()
         canvas = viewer.locator("canvas")
         tab.wait_for_timeout(300)
         canvas.screenshot(path=str(shots / "play_a.png"))

@@ -21,10 +21,10 @@ def shoot(page: Path, out: Path, motion: str | None, at: float, drag: int) -> No
         tab = browser.new_page(viewport={"width": 1400, "height": 1000})
         tab.route("**/*", lambda r: r.continue_() if r.request.url.startswith("file://") else r.abort())
         tab.goto(page.resolve().as_uri(), wait_until="load")
-        tab.wait_for_function("window.spinupViewers && window.spinupViewers[0].state().state === 'ready'",
-                              timeout=120_000)
         viewer = tab.locator(".viewer").first
         viewer.scroll_into_view_if_needed()
+        tab.wait_for_function("window.spinupViewers && window.spinupViewers[0].state().state === 'ready'",
+                              timeout=120_000)
         if motion:
             viewer.locator("select.motion").select_option(label=motion)
             tab.wait_for_function(f"window.spinupViewers[0].state().motion === {json.dumps(motion)}", timeout=120_000)

@@ -192,7 +192,7 @@ class Viewer {
   state() {
     const m = this.motions[this.current];
     return { motion: m ? m.name : null, playing: this.playing, time: this.time, duration: m ? m.duration : 0,
-             frames: this.frames, state: this.el.dataset.state || "loading" };
+             frames: this.frames, state: this.el.dataset.state };
   }
 }
 
@@ -202,12 +202,23 @@ function fail(el, err) {
   if (note) note.textContent = `The 3D view could not start: ${err && err.message ? err.message : err}`;
 }
 
+// Each viewer starts (loads its first model, takes a WebGL context) when it first comes near the
+// screen: a page of many characters does not parse every one of them up front.
 function startAll() {
   window.spinupViewers = [];
+  const near = new IntersectionObserver((entries) => {
+    for (const e of entries) {
+      if (!e.isIntersecting) continue;
+      near.unobserve(e.target);
+      const v = window.spinupViewers.find((x) => x.el === e.target);
+      v.el.dataset.state = "loading";
+      v.start().catch((err) => fail(v.el, err));
+    }
+  }, { rootMargin: "200px" });
   for (const el of document.querySelectorAll(".viewer[data-viewer]")) {
-    const v = new Viewer(el);
-    window.spinupViewers.push(v);
-    v.start().catch((err) => fail(el, err));
+    window.spinupViewers.push(new Viewer(el));
+    el.dataset.state = "idle";
+    near.observe(el);
   }
 }
 
