@@ -4,9 +4,10 @@
 
 Prints one JSON line: whether the first viewer started, what its canvas shows (share of pixels that
 are not the background, and how close the canvas comes to the drawing's main colours), whether two
-canvas screenshots 0.5 s apart differ while playing and match while paused, whether another motion
-at the same time looks different, the requests that were not file:// under DIR (all refused), and the
-images and videos that did not decode. The screenshots stay in SHOTS_DIR.
+canvas screenshots 0.5 s apart differ while playing and match while paused, whether a drag turns
+the paused view, whether another motion at the same time looks different, the requests that were
+not file:// under DIR (all refused), and the images and videos that did not decode. The
+screenshots stay in SHOTS_DIR.
 """
 
 from __future__ import annotations
@@ -98,6 +99,16 @@ def check(page: Path, shots: Path, drawing: tuple[Path, Path] | None = None) -> 
         tab.wait_for_timeout(500)
         canvas.screenshot(path=str(shots / "pause_b.png"))
         got["paused_equal"] = same(shots / "pause_a.png", shots / "pause_b.png")
+        # orbit: a drag across the paused canvas turns the camera, and the picture with it
+        box = canvas.bounding_box()
+        x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+        tab.mouse.move(x, y)
+        tab.mouse.down()
+        tab.mouse.move(x + 60, y, steps=6)
+        tab.mouse.up()
+        canvas.screenshot(path=str(shots / "orbit.png"))
+        got["orbit_differs"] = not same(shots / "pause_b.png", shots / "orbit.png")
+        got["orbited_state"] = tab.evaluate("window.spinupViewers[0].state()")
         # the same moment of another motion: scrub to 40 % of the clip, switch, scrub there again
         scrub = ("el => { el.value = 400; el.dispatchEvent(new Event('input', {bubbles: true})); }")
         slider = viewer.locator("input.time")

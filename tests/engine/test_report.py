@@ -90,6 +90,7 @@ def test_report_viewer_plays_pauses_and_switches_offline(built: Path):
     assert got["canvas"]["foreground"] > 0.05  # the character, not an empty canvas
     assert max(got["canvas"]["colour_distance"]) < 12  # the drawing's main colours are on it
     assert got["playing_differs"] and got["paused_equal"] and not got["paused_state"]["playing"]
+    assert got["orbit_differs"] and got["orbited_state"]["time"] == got["paused_state"]["time"]  # turned, not played
     assert got["motion_differs"] and got["switched_state"]["motion"] == "jumping_jacks"
     assert got["clip_shown"] == ["jumping_jacks"]  # the stylised clip follows the motion
     assert got["refused_requests"] == [] and got["outside_requests"] == []
