@@ -16,7 +16,7 @@ Quaternions are (w, x, y, z); target units are pixels, source units file units.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Mapping
+from typing import TYPE_CHECKING, Mapping, Sequence
 
 from spinup.errors import InputError
 from tasks.motion.consistency import consistency
@@ -28,6 +28,7 @@ if TYPE_CHECKING:  # pragma: no cover
     import numpy as np
 
 _FEET = ("LeftFoot", "LeftToeBase", "RightFoot", "RightToeBase")
+_ENDS = ("Head", "Hand", "Foot", "ToeBase")
 
 
 @dataclass(frozen=True)
@@ -82,6 +83,26 @@ def align_axes(rest: "np.ndarray", hips: int, head: int, left: int, right: int,
         raise InputError("retarget: the source's left and right joints coincide across its up axis; cannot tell its facing")
     lr = unit(lr)
     return np.stack([lr, up, np.cross(lr, up)])
+
+
+def standing_rest(rest: "np.ndarray", ix: Mapping[str, int]) -> bool:
+    """Whether the (J, 3) rest pose stands: left and right apart across its up axis, both legs within 45° of down.
+
+    A rest that does not (a Rokoko Studio export lies along +X) says nothing about how the joints
+    are turned in a standing pose, so the twist and the leaf bones must not be measured from it.
+    """
+    import numpy as np
+
+    try:
+        M = align_axes(rest, ix["Hips"], ix["Head"], ix["LeftUpLeg"], ix["RightUpLeg"])
+    except InputError:
+        return False
+    for s in ("Left", "Right"):
+        end = ix.get(f"{s}Foot", ix[f"{s}Leg"])
+        leg = unit(np.asarray(rest[end] - rest[ix[f"{s}UpLeg"]], float))
+        if not np.dot(leg, -M[1]) > np.cos(np.radians(45)):
+            return False
+    return True
 
 
 def resample(motion: Mapping, fps: float, start_s: float = 0.0, end_s: float | None = None):
@@ -171,13 +192,25 @@ def pose_target(rig: Mapping, D: "np.ndarray", hips: "np.ndarray") -> tuple["np.
     return heads, tails
 
 
-def _bone_rotations(pts, wq, rest_pts, t0dir, heads_j, ends, parents):
-    """World deltas D (F, B, 4) and source directions (F, B, 3) (NaN if unmapped) for every target bone."""
+def _bone_rotations(pts, wq, rest_pts, t0dir, heads_j, ends, parents, leaf):
+    """World deltas D (F, B, 4) and source directions (F, B, 3) (NaN if unmapped or a leaf) for every target bone.
+
+    leaf: (B,) bool, bones whose source end is an End Site or a joint off the mapped chain (head,
+    hands, feet, toes): where such an end points depends on how the file laid out its rest pose
+    (Rokoko's head End Site lies across the head), so a leaf takes its own joint's rotation Q,
+    aligned as its parent is: D_leaf = R_parent · Q_leaf · A_parent, D_parent = R_parent · Q_parent ·
+    A_parent. At the reference pose Q_leaf = Q_parent = 1, so the leaf keeps the drawing's rest
+    angle to its parent, whatever the End Site says.
+    """
     import numpy as np
 
     F, B = pts.shape[0], len(parents)
     D = np.zeros((F, B, 4))
     dirs = np.full((F, B, 3), np.nan)
+    corr = np.zeros((F, B, 4))  # R_b: the swing after Q·A that lands the bone on its source direction
+    corr[..., 0] = 1.0
+    align = np.zeros((B, 4))  # A_b: target rest direction -> source reference direction
+    align[:, 0] = 1.0
     for b in range(B):
         h = heads_j[b]
         if h < 0:
@@ -185,6 +218,11 @@ def _bone_rotations(pts, wq, rest_pts, t0dir, heads_j, ends, parents):
             continue
         Q = wq[:, h]
         e = ends[b]
+        if leaf[b] and parents[b] >= 0:
+            p = parents[b]
+            corr[:, b], align[b] = corr[:, p], align[p]
+            D[:, b] = quat_mul(corr[:, p], quat_mul(Q, np.broadcast_to(align[p], Q.shape)))
+            continue
         # The root carries the pelvis orientation: its "bone" (hips to spine) has no meaningful direction
         # in BVH skeletons (FAIR's leans 34 degrees), and matching it would tilt the drawing's pelvis.
         if e < 0 or parents[b] < 0:
@@ -194,9 +232,37 @@ def _bone_rotations(pts, wq, rest_pts, t0dir, heads_j, ends, parents):
         s = unit(pts[:, e] - pts[:, h])
         A = quat_between(t0dir[b], s0)
         QA = quat_mul(Q, A)
-        D[:, b] = quat_mul(quat_between(quat_rotate(QA, t0dir[b]), s), QA)
+        corr[:, b], align[b] = quat_between(quat_rotate(QA, t0dir[b]), s), A
+        D[:, b] = quat_mul(corr[:, b], QA)
         dirs[:, b] = s
     return continuous(D), dirs
+
+
+def leaf_bones(bones: tuple[str, ...], index: Mapping[str, int], parents: "Sequence[int]") -> "np.ndarray":
+    """(B,) bool: the chain ends (Head, Hand, Foot, ToeBase) with a mapped joint and no mapped joint below them.
+
+    Only these end at a point whose direction the file chose freely (an End Site, a HeadTop or
+    finger joint); a forearm whose hand is unmapped still points at the source's hand joint.
+    """
+    import numpy as np
+
+    from tasks.motion.skeleton_map import SUCCESSOR
+
+    def below(j: int, anc: int) -> bool:
+        while j >= 0:
+            j = parents[j]
+            if j == anc:
+                return True
+        return False
+
+    out = []
+    for b in bones:
+        nxt, found = SUCCESSOR.get(b), False
+        while nxt is not None and not found:
+            found = nxt in index and b in index and below(index[nxt], index[b])
+            nxt = SUCCESSOR.get(nxt)
+        out.append(b in index and not found and b.endswith(_ENDS))
+    return np.array(out, bool)
 
 
 def _leg_length(lengths: Mapping[str, float], what: str) -> float:
@@ -275,7 +341,7 @@ def retarget(motion: Mapping, rig: Mapping, mapping: Mapping[str, str | None] | 
     starts, "rest" keeps the facing of the source's rest pose. reference: what s0, Q and the up/facing
     axes are measured against: "rest" (the BVH's zero rotation), "first_frame" (the file's first posed
     frame: independent of how the file chose its joint frames; a Rokoko export's zero rotation is no
-    T-pose), "auto" (the rest, unless its left and right coincide across its up axis: then the first frame).
+    T-pose), "auto" (the rest where it stands, `standing_rest`; else the first frame).
     """
     import numpy as np
 
@@ -289,11 +355,7 @@ def retarget(motion: Mapping, rig: Mapping, mapping: Mapping[str, str | None] | 
     if reference not in ("auto", "rest", "first_frame"):
         raise InputError(f"retarget: reference {reference!r}; expected auto, rest or first_frame")
     if reference == "auto":
-        try:
-            align_axes(rest_j, ix["Hips"], ix["Head"], ix["LeftUpLeg"], ix["RightUpLeg"])
-            reference = "rest"
-        except InputError:
-            reference = "first_frame"
+        reference = "rest" if standing_rest(rest_j, ix) else "first_frame"
     ref_wq = None
     if reference == "rest":
         M = align_axes(rest_j, ix["Hips"], ix["Head"], ix["LeftUpLeg"], ix["RightUpLeg"])
@@ -323,7 +385,9 @@ def retarget(motion: Mapping, rig: Mapping, mapping: Mapping[str, str | None] | 
         pts, wq = pts @ Y.T, quat_mul(np.broadcast_to(matrix_to_quat(Y), wq.shape), wq)
     if ref_wq is not None:  # joint rotations relative to the reference frame, not to the zero rotation
         wq = quat_mul(wq, quat_conj(np.broadcast_to(ref_wq, wq.shape)))
-    D, dirs = _bone_rotations(pts, wq, rest_pts, unit(t0 - h0), heads_j, [ends.get(b, -1) for b in bones], bparents)
+    leaf = leaf_bones(bones, ix, parents)
+    D, dirs = _bone_rotations(pts, wq, rest_pts, unit(t0 - h0), heads_j, [ends.get(b, -1) for b in bones], bparents,
+                              leaf)
 
     tlen = {b: float(np.linalg.norm(t0[i] - h0[i])) for i, b in enumerate(bones)}
     slen = {b: float(np.linalg.norm(rest_pts[ends[b]] - rest_pts[ix[b]])) for b in ix if ends[b] >= 0}
@@ -331,7 +395,8 @@ def retarget(motion: Mapping, rig: Mapping, mapping: Mapping[str, str | None] | 
     gp = _ground_points(ix, ends)
     hips, heads, tails = _place(rig, D, pts[:, ix["Hips"]], pts[:, gp, 1].min(1),
                                 _clip_ground(motion, M, gp, start_s, times[-1]), scale)
-    mapped = np.array([h >= 0 and p >= 0 for h, p in zip(heads_j, bparents)])  # the root is not a direction
+    # the root is not a direction; a leaf follows its joint's rotation, not a direction (_bone_rotations)
+    mapped = np.array([h >= 0 and p >= 0 and not lf for h, p, lf in zip(heads_j, bparents, leaf)])
     return Retargeted(bones=bones, times=times, rotations=D, hips=hips, src_dirs=dirs, mapped=mapped,
                       heads=heads, tails=tails, scale=float(scale), mapping=dict(smap.joints), table=smap.table,
                       axes=M, consistency=consistency(dirs, heads, tails, mapped, bones), fps=float(fps))

@@ -117,8 +117,11 @@ def test_same_rest_and_identity_motion_reproduce_the_rest_pose():
     rig = make_rig(30)
     r = retarget(source_from_rig(rig, frames=4), rig, fps=30)
     heads, tails = rest_of(rig)
-    # the root carries orientation, not a direction: every other bone is compared
-    assert r.table == "mixamo" and r.mapped[1:].all() and not r.mapped[0] and r.bones == tuple(ORDER)
+    # the root carries orientation, not a direction; the chain ends (head, hands, toes) follow their
+    # joint's rotation: every other bone is compared
+    ends = [ORDER.index(b) for b in ("Head", "LeftHand", "RightHand", "LeftToeBase", "RightToeBase")]
+    assert r.table == "mixamo" and not r.mapped[0] and r.bones == tuple(ORDER)
+    assert not r.mapped[ends].any() and np.delete(r.mapped, [0] + ends).all()
     assert np.allclose(r.rotations, [1, 0, 0, 0], atol=1e-12)
     assert np.allclose(r.heads, heads, atol=1e-9) and np.allclose(r.tails, tails, atol=1e-9)
     assert np.allclose(r.hips, heads[0], atol=1e-9) and r.scale == pytest.approx(10.0)
@@ -196,7 +199,7 @@ def test_resampling_keeps_the_pose_at_shared_times():
     assert len(r120.times) == 121 and len(r30.times) == 31
     assert np.allclose(r30.times, r120.times[::4])
     for k in ("heads", "tails", "rotations", "hips", "src_dirs"):
-        assert np.allclose(getattr(r30, k), getattr(r120, k)[::4], atol=1e-9), k
+        assert np.allclose(getattr(r30, k), getattr(r120, k)[::4], atol=1e-9, equal_nan=True), k
     part = retarget(src, rig, fps=30, start_s=0.25, end_s=0.75, facing="rest")
     assert np.allclose(part.times, np.arange(0.25, 0.751, 1 / 30))
     assert np.allclose(part.rotations, r120.rotations[30:91:4], atol=1e-9)
@@ -315,14 +318,14 @@ def test_bundled_motions_map_fully_and_retarget_consistently():
         bvh = parse_bvh((MOTIONS / f"{stem}.bvh").read_bytes())
         motion = motion_arrays(bvh, 0, bvh.num_frames)
         r = retarget(motion, rig, fps=1.0 / bvh.frame_time, facing="rest")  # native rate: frame k = source k
-        assert r.table == table and r.mapped[1:].all() and len(r.mapping) == 22, stem
+        assert r.table == table and r.mapped.sum() == 16 and len(r.mapping) == 22, stem  # less root, 5 chain ends
         faced = retarget(motion, rig, fps=1.0 / bvh.frame_time)  # default: face the camera at the start
         left = faced.heads[0, ORDER.index("LeftUpLeg")] - faced.heads[0, ORDER.index("RightUpLeg")]
         assert np.degrees(np.arctan2(abs(left[2]), left[0])) < 25, stem
         assert len(r.times) == bvh.num_frames and r.consistency["frames"] == bvh.num_frames, stem  # speed: make bench
         assert np.allclose(r.axes, M)
         c = r.consistency
-        assert c["overall"]["mean"] <= 3.0 and all(g["mean"] <= 3.0 for g in c["groups"].values()), (stem, c)  # goal
+        assert c["overall"]["mean"] <= 3.0 and all(g["mean"] <= 3.0 for g in c["groups"].values() if g["bones"]), (stem, c)  # goal
         assert c["overall"]["max"] <= WORST_DEG and all(b["max"] <= WORST_DEG for b in c["bones"].values()), (stem, c)
         ind = independent_consistency(bvh, r, segments, M)
         assert all(mean <= 3.0 and worst <= WORST_DEG for mean, worst in ind.values()), (stem, ind)
@@ -348,7 +351,8 @@ def test_unmapped_optional_bone_follows_its_parent_and_user_mapping_applies():
         i, p = r.bones.index(bone), r.bones.index(parent)
         assert not r.mapped[i] and np.isnan(r.src_dirs[:, i]).all()
         assert np.allclose(r.rotations[:, i], r.rotations[:, p])
-    assert "LeftHand" not in r.consistency["bones"] and r.consistency["overall"]["bones"] == 19
+    # 22 less the root, the two unmapped bones and the four chain ends that follow rotations
+    assert "LeftHand" not in r.consistency["bones"] and r.consistency["overall"]["bones"] == 15
 
 
 @pytest.mark.parametrize("name, group", [("LeftUpLeg", "legs"), ("RightForeArm", "arms"), ("Hips", "spine"),
