@@ -57,6 +57,8 @@ STAGES: dict[str, str] = {
     "check_mesh": "tasks.evaluation.regress_checks",
     "check_style": "tasks.evaluation.regress_checks",
     "check_motion": "tasks.evaluation.regress_checks",
+    "check_rig": "tasks.evaluation.regress_checks",
+    "check_pose": "tasks.evaluation.regress_checks",
     "check_clip": "tasks.evaluation.regress_checks",
     "arap_2d": "tasks.baseline.arap_2d",
     "fig_teaser": "tasks.figures.teaser",

@@ -6,7 +6,8 @@ engine and compares the metrics below with `tests/regress/baseline.json`.
 Added per character:  prepare of CHAR/estimated (no mask, no joints given) -> check_prepare;
                       contour_mask_baseline + inpaint of CHAR/baseline -> score_contour_removal;
                       check_mesh (colorize), check_style (rest-pose stylize)
-Added per motion:     check_motion (retarget)
+                      check_rig (rig: core limb weight, own-chain share)
+Added per motion:     check_motion (retarget), check_pose (skinned clip: edge stretch, flipped faces, head roll)
 Added per clip:       check_clip (render + stylize + encode of CHAR/MOTION/CAMERA)
 """
 
@@ -22,7 +23,7 @@ from workflows import drawing_spinup as base
 from workflows.drawing_spinup import EXPORTS, Options  # noqa: F401  (the same options and exports)
 from workflows.presets import PRESETS  # noqa: F401
 
-CHECK_TASKS = ("check_prepare", "check_mesh", "check_style", "check_motion", "check_clip")
+CHECK_TASKS = ("check_prepare", "check_mesh", "check_style", "check_motion", "check_clip", "check_rig", "check_pose")
 TASKS = base.TASKS  # the check tasks are in tasks/evaluation/regress_checks.py, catalogued in tasks.STAGES
 
 
@@ -58,6 +59,11 @@ CHECKS = (
     Check("retarget", "consistency.json", "overall.mean", "retarget", "lower", 0.25, "consistency_deg"),
     Check("check_motion", "metrics.json", "side_mismatches", "retarget", "equal", 0.0),
     Check("check_motion", "metrics.json", "mapped_bones", "retarget", "equal", 0.0),
+    Check("check_rig", "metrics.json", "core_limb_weight", "rig", "lower", 0.01),
+    Check("check_rig", "metrics.json", "own_chain_share", "rig", "higher", 0.01),
+    Check("check_pose", "metrics.json", "max_edge_stretch", "rig", "lower", 0.1),
+    Check("check_pose", "metrics.json", "flipped_faces", "rig", "lower", 0.0),
+    Check("check_pose", "metrics.json", "head_roll_first_deg", "retarget", "lower", 1.0),
     Check("check_style", "metrics.json", "stylized.psnr", "stylize", "higher", 0.5, "rest_psnr"),
     Check("check_style", "metrics.json", "stylized.ssim", "stylize", "higher", 0.02, "rest_ssim"),
     Check("check_style", "metrics.json", "texture.psnr", "train_texture", "higher", 0.5, "texture_psnr"),
@@ -93,13 +99,16 @@ def build(job: Job) -> Graph:
             added.append(g.add("score_contour_removal", ch.name, job.params_for("score_contour_removal"),
                                prepared=prep, baseline=ib, learned=n("inpaint")))
         added.append(g.add("check_mesh", ch.name, checks, prepared=prep, mesh=n("colorize")))
+        added.append(g.add("check_rig", ch.name, checks, prepared=prep, mesh=n("colorize"), rig=n("rig")))
         added.append(g.add("check_style", ch.name, checks, prepared=prep, inpainted=n("inpaint"),
                            keyframe=n("keyframe"), stylized=n("stylize")))
         g.target(ch.name, added)
         for m in job.motions:
             cm = g.add("check_motion", f"{ch.name}/{m.name}", checks, retarget=n("retarget", f"{ch.name}/{m.name}"))
-            g.target(f"{ch.name}/{m.name}", [cm])
-            g.target(ch.name, [cm])
+            cp = g.add("check_pose", f"{ch.name}/{m.name}", checks, mesh=n("colorize"), rig=n("rig"),
+                       retarget=n("retarget", f"{ch.name}/{m.name}"))
+            g.target(f"{ch.name}/{m.name}", [cm, cp])
+            g.target(ch.name, [cm, cp])
             for cam in job.cameras:
                 where = f"{ch.name}/{m.name}/{cam.name}"
                 c = g.add("check_clip", where, checks, frames=n("render", where), stylized=n("stylize", where),

@@ -147,3 +147,49 @@ def check_motion(ctx: TaskContext, params: CheckParams, retarget: Path) -> None:
     swapped = sorted(b for b, j in mapping.items() if side(b) and side(j) and side(b) != side(j))
     _write(ctx, {"side_mismatches": len(swapped), "swapped": swapped, "mapped_bones": len(mapping),
                  "table": doc.get("table")})
+
+
+@task(params=CheckParams, inputs=("prepared", "mesh", "rig"), outputs=("metrics.json",),
+      libraries=("numpy", "scipy", "scikit-image"))
+def check_rig(ctx: TaskContext, params: CheckParams, prepared: Path, mesh: Path, rig: Path) -> None:
+    """Part-aware skinning (issue 28): core limb weight and own-chain share (tasks.evaluation.rig_metrics)."""
+    import numpy as np
+
+    from tasks.common.mesh_io import read_ply
+    from tasks.common.raster import read_prepared
+    from tasks.evaluation.rig_metrics import rig_scores
+
+    verts, _, _ = read_ply(Path(mesh) / "mesh.ply", "mesh/mesh.ply")
+    _, mask = read_prepared(prepared)
+    doc = json.loads((Path(rig) / "rig.json").read_text())
+    with np.load(Path(rig) / "weights.npz") as z:
+        s = rig_scores(verts, doc["bones"], z["index"], z["weight"], mask > 0)
+    _write(ctx, s)
+
+
+@task(params=CheckParams, inputs=("mesh", "rig", "retarget"), outputs=("metrics.json",),
+      libraries=("numpy",))
+def check_pose(ctx: TaskContext, params: CheckParams, mesh: Path, rig: Path, retarget: Path) -> None:
+    """The posed clip: largest edge stretch, most flipped faces in a frame, head roll vs the neck (first frame and worst)."""
+    import numpy as np
+
+    from tasks.common.mesh_io import read_ply
+    from tasks.evaluation.rig_metrics import head_roll_deg, pose_scores
+    from tasks.motion.quaternions import quat_to_matrix
+    from tasks.motion.skinning import Skin, bone_transforms
+
+    verts, faces, _ = read_ply(Path(mesh) / "mesh.ply", "mesh/mesh.ply")
+    doc = json.loads((Path(rig) / "rig.json").read_text())
+    with np.load(Path(rig) / "weights.npz") as z, np.load(Path(retarget) / "animation.npz") as a:
+        sk = Skin(verts, z["index"], z["weight"])
+        world, hips = a["world"], a["hips"]
+    posed, rots = [], []
+    for f in range(world.shape[0]):
+        tr = bone_transforms(doc["bones"], world[f], hips[f])
+        posed.append(sk.pose(tr))
+        rots.append(np.einsum("vk,vkij->vij", sk.weight, tr[sk.index][:, :, :, :3]))
+    s = pose_scores(sk.verts, np.stack(posed), faces, np.stack(rots))
+    roll = head_roll_deg(world, [b["name"] for b in doc["bones"]]) if "Head" in [b["name"] for b in doc["bones"]] \
+        else np.zeros(1)
+    s.update(head_roll_first_deg=float(abs(roll[0])), head_roll_max_deg=float(np.abs(roll).max()))
+    _write(ctx, s)

@@ -4,8 +4,9 @@
   UpLeg, Leg, Foot, ToeBase) of the vertices in the body's core, the core being where the mask's
   inscribed distance (distance to the mask's edge) is at least half its maximum; vertices are
   placed on the mask by their rest (x, y);
-- own-chain share: the mean weight that a limb's vertices give to that limb's chain; a limb's
-  vertices are those nearest (in the image) to its forearm/hand or shin/foot bones and off the core;
+- own-chain share: the mean weight that a limb's vertices give to that limb's chain (the worst
+  limb); a limb's vertices are those nearest (in the image) to its forearm or shin bones, where the
+  mask is no thicker than 1.5 × the limb's median inscribed distance along that bone;
 - edge stretch: the largest posed / rest length of any mesh edge over the clip's frames;
 - flipped faces: faces whose posed normal points against their rest normal turned by the face's
   blended bone rotation (a fold), counted over the clip (the largest count of any frame);
@@ -24,7 +25,7 @@ LEG = ("UpLeg", "Leg", "Foot", "ToeBase")
 CHAINS = {f"{s}{part}": tuple(f"{s}{b}" for b in bones) for s in ("Left", "Right")
           for part, bones in (("Arm", ARM), ("Leg", LEG))}
 DISTAL = {f"{s}Arm": (f"{s}ForeArm", f"{s}Hand") for s in ("Left", "Right")} | {
-    f"{s}Leg": (f"{s}Leg", f"{s}Foot") for s in ("Left", "Right")}
+    f"{s}Leg": (f"{s}Leg", f"{s}Foot") for s in ("Left", "Right")}  # the first of each sets the limb's thickness
 
 
 def dense_weights(index: np.ndarray, weight: np.ndarray, n_bones: int) -> np.ndarray:
@@ -54,17 +55,33 @@ def core_vertices(verts: np.ndarray, mask: np.ndarray) -> np.ndarray:
     return dt[r, c] >= 0.5 * dt.max()
 
 
-def limb_vertices(verts: np.ndarray, bones: list[dict], core: np.ndarray) -> dict[str, np.ndarray]:
-    """{chain: (V,) bool}: off-core vertices whose nearest bone in the image is the chain's forearm/hand or shin/foot."""
+def limb_vertices(verts: np.ndarray, bones: list[dict], mask: np.ndarray) -> dict[str, np.ndarray]:
+    """{chain: (V,) bool}: vertices whose nearest bone in the image is the chain's forearm/hand or shin/foot, over
+    mask pixels no thicker than 1.5 × that limb (local thickness: outside the mask opened by a disc that big)."""
     import numpy as np
+    from scipy import ndimage as ndi
+    from skimage.morphology import disk
 
     from tasks.motion.rig import segment_distances
+
+    dt = ndi.distance_transform_edt(mask)
+    r, c = vertex_pixels(verts, mask.shape[0])
+    thin = {}
+    for ch, (a, b) in DISTAL.items():
+        seg = [bb for bb in bones if bb["name"] == a][0]
+        n = 32
+        t = np.linspace(0, 1, n)[:, None]
+        pts = np.asarray(seg["head"])[None, :2] * (1 - t) + np.asarray(seg["tail"])[None, :2] * t
+        pr, pc = vertex_pixels(np.column_stack([pts, np.zeros(n)]), mask.shape[0])
+        on = mask[pr, pc]
+        rad = float(np.median(dt[pr[on], pc[on]])) if on.any() else 1.0
+        thin[ch] = ~ndi.binary_opening(mask, structure=disk(max(1, int(round(1.5 * rad)))))[r, c]
 
     names = [b["name"] for b in bones]
     flat = [dict(b, head=[*b["head"][:2], 0.0], tail=[*b["tail"][:2], 0.0]) for b in bones]
     p = np.column_stack([verts[:, :2], np.zeros(len(verts))])
     nearest = segment_distances(p, flat).argmin(1)
-    return {ch: np.isin(nearest, [names.index(b) for b in DISTAL[ch]]) & ~core for ch in CHAINS}
+    return {ch: np.isin(nearest, [names.index(b) for b in DISTAL[ch]]) & thin[ch] for ch in CHAINS}
 
 
 def rig_scores(verts: np.ndarray, bones: list[dict], index: np.ndarray, weight: np.ndarray, mask: np.ndarray) -> dict:
@@ -76,7 +93,7 @@ def rig_scores(verts: np.ndarray, bones: list[dict], index: np.ndarray, weight: 
     core = core_vertices(verts, mask)
     limb_cols = [i for i, n in enumerate(names) if n.endswith(ARM + LEG)]
     own = {}
-    for ch, sel in limb_vertices(verts, bones, core).items():
+    for ch, sel in limb_vertices(verts, bones, mask).items():
         if sel.any():
             own[ch] = float(w[np.ix_(sel, [names.index(b) for b in CHAINS[ch]])].sum(1).mean())
     return {"core_limb_weight": float(w[core][:, limb_cols].sum(1).mean()) if core.any() else 0.0,

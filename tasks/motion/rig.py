@@ -5,7 +5,9 @@ surface (a joint off the mesh snaps to the nearest covered pixel first). Bones f
 AnimatedDrawings joints; the spine is split into Hips/Spine/Spine1/Spine2, the head bone runs from
 the neck to the top of the head, hands and feet get short end bones (feet point at the viewer).
 Weights are Blender's bone heat; where it fails (silently, headless: unweighted vertices) the
-vertices take libigl biharmonic weights instead. Every vertex ends with <= 4 influences, >= 0,
+vertices take libigl biharmonic weights instead. Then each part of the drawing keeps to its own
+bones (tasks.motion.body_parts): a limb's bones move the drawn limb, the trunk follows hips,
+spine, neck and head; a limb drawn outside the body bends where it leaves the trunk. Every vertex ends with <= 4 influences, >= 0,
 summing to 1.
 
 Writes rig.json, weights.npz (layout and reader: tasks.motion.rig_format), rig.glb, rig.fbx, rig.png.
@@ -42,6 +44,14 @@ class RigParams(Params):
     head_margin: float = Field(4.0, ge=0, le=64, description="head bone tail sits this far below the top of the head, pixels")
     weights: str = Field("bone-heat", pattern="^(bone-heat|biharmonic)$",
                          description="skinning: Blender bone heat (biharmonic where it fails) or biharmonic only")
+    parts: bool = Field(True, description="part-aware skinning (tasks.motion.body_parts): each limb moves only "
+                        "the drawn limb, the trunk follows the spine, neck and head")
+    trunk_opening: float = Field(1.6, gt=0, le=8, description="the trunk is the mask opened by a disc this many "
+                                 "times the thickest limb's inscribed distance, ratio")
+    join_width: float = Field(1.0, ge=0, le=8, description="width of the limb-trunk join, in the limb's "
+                              "inscribed distances (its half-thickness), ratio")
+    exit_limit: float = Field(0.75, ge=0, le=0.95, description="a limb's first bending joint moves at most this "
+                              "far along its upper bone to where the limb leaves the trunk, fraction of the bone")
 
 
 def lift_joints(joints: np.ndarray, zf: np.ndarray, zb: np.ndarray) -> np.ndarray:
@@ -192,8 +202,35 @@ def limit_influences(w: np.ndarray, k: int = MAX_INFLUENCES) -> tuple[np.ndarray
     return idx.astype(np.int64), top / s
 
 
-def skin(verts, faces, bones, mesh_ob, arm_ob, method: str) -> tuple[np.ndarray, np.ndarray, str, int]:
-    """Weight the mesh: (N, 4) index, (N, 4) weight, the method used, vertices bone heat missed."""
+def exit_joints(joints: np.ndarray, parts, limit: float) -> np.ndarray:
+    """(16, 2) joints with each shoulder / hip moved along its upper bone to where its limb leaves the trunk.
+
+    The rig's first bending joint of a limb drawn outside the body (tasks.motion.body_parts.Parts.exits)
+    sits where the drawn limb starts, at most `limit` of the way to the elbow / knee; joints.json
+    keeps the drawing's joints.
+    """
+    import numpy as np
+
+    from tasks.common.joints import JOINT_NAMES
+    from tasks.motion.body_parts import CHAIN_JOINTS
+
+    out = np.array(joints, np.float64)
+    for k, (ch, e) in enumerate(parts.exits.items()):
+        a, b = (JOINT_NAMES.index(n) for n in CHAIN_JOINTS[ch][:2])
+        # within 1.5 limb half-thicknesses the drawn joint already is where the limb starts (a human's
+        # shoulder at the body's edge): it stays, and the limb bends where the drawing says
+        if e is None or np.linalg.norm(np.asarray(e) - out[a]) <= 1.5 * parts.radius[k]:
+            continue
+        d = out[b] - out[a]
+        t = float(np.clip(np.dot(np.asarray(e) - out[a], d) / max(float(d @ d), 1e-9), 0.0, limit))
+        out[a] = out[a] + t * d
+    return out
+
+
+def skin(verts, faces, bones, mesh_ob, arm_ob, method: str, parts=None) -> tuple[np.ndarray, np.ndarray, str, int]:
+    """Weight the mesh: (N, 4) index, (N, 4) weight, the method used, vertices bone heat missed.
+
+    parts: a tasks.motion.body_parts.Parts split of the drawing; each part then keeps to its own bones."""
     from tasks.blender.bpy_scene import auto_weights
 
     names = [b["name"] for b in bones]
@@ -206,6 +243,10 @@ def skin(verts, faces, bones, mesh_ob, arm_ob, method: str) -> tuple[np.ndarray,
         if missed:
             w[empty] = biharmonic_weights(verts, faces, bones)[empty]
             used = f"bone-heat, biharmonic for {missed} vertices" + (f" ({report})" if report else "")
+    if parts is not None and parts.kept:
+        from tasks.motion.body_parts import part_weights
+
+        w, used = part_weights(verts, w, bones, parts), used + ", part-aware"
     idx, wt = limit_influences(w)
     return idx, wt, used, missed
 
@@ -231,7 +272,7 @@ def rig(ctx: TaskContext, params: RigParams, prepared: Path, mesh: Path) -> None
     side = rgb.shape[0]
     zf, zb = depth_maps(verts, faces, side)
     doc_j = json.loads((Path(prepared) / "joints.json").read_text(encoding="utf-8"))
-    tree = None
+    tree, parts = None, None
     if doc_j.get("tree"):  # any other joint tree: one bone per drawn joint (tasks.motion.tree_rig)
         from tasks.common.joint_tree import tree_array, tree_from_doc
         from tasks.motion.tree_rig import tree_layout
@@ -241,13 +282,18 @@ def rig(ctx: TaskContext, params: RigParams, prepared: Path, mesh: Path) -> None
         bones = tree_layout(tree.names, tree.parents, j3, np.isfinite(zf))
     else:
         joints = joints_array(read_joints(Path(prepared) / "joints.json", (side, side), "prepared/joints.json"))
+        if params.parts:
+            from tasks.motion.body_parts import split_parts
+
+            parts = split_parts(mask > 0, dict(zip(JOINT_NAMES, joints)), params.trunk_opening, params.join_width)
+            joints = exit_joints(joints, parts, params.exit_limit)
         j3 = dict(zip(JOINT_NAMES, lift_joints(joints, zf, zb)))
         bones = bone_layout(j3, np.isfinite(zf), zf, params)
     print(f"rig: {len(bones)} bones, {len(verts)} vertices", flush=True)
     bpy_scene.reset()
     mesh_ob = bpy_scene.add_mesh("character", verts, faces, {"color": colors / 255.0}, "color")
     arm_ob = bpy_scene.add_armature("rig", bones)
-    idx, wt, used, missed = skin(verts, faces, bones, mesh_ob, arm_ob, params.weights)
+    idx, wt, used, missed = skin(verts, faces, bones, mesh_ob, arm_ob, params.weights, parts)
     bpy_scene.bind(mesh_ob, arm_ob, [b["name"] for b in bones], idx, wt)
     bpy_scene.export(ctx.out / "rig.glb", "glb", animated=False)
     bpy_scene.export(ctx.out / "rig.fbx", "fbx", animated=False)
@@ -255,6 +301,11 @@ def rig(ctx: TaskContext, params: RigParams, prepared: Path, mesh: Path) -> None
     doc = {"format": RIG_FORMAT, "side": side, "bones": bones, "weights": used, "unweighted_by_bone_heat": missed}
     if tree is not None:
         doc["tree"] = True
+    if parts is not None:
+        doc["parts"] = {"trunk_found": parts.kept, **{ch: {
+            "radius_px": round(float(parts.radius[k]), 3),
+            "exit": None if parts.exits[ch] is None else [round(float(v), 3) for v in parts.exits[ch]]}
+            for k, ch in enumerate(parts.chains)}}
     (ctx.out / "rig.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
     write_png(ctx.out / "rig.png", weight_preview(verts, faces, side, bones, idx, wt))
 
