@@ -9,13 +9,18 @@ hips sit deep inside a bulb, so a raised arm lifts the bulb's top into a lump. H
   limb is thick enough to be) that holds the pelvis or chest; any other mask part belongs to a limb if that limb's distal segment
   runs through it (split between limbs by the nearest chain), else to the trunk (ears, hair, a neck);
 - a limb leaves the trunk where its chain, walked from the shoulder or hip, first enters its own
-  part: the rig's first bending joint goes there (tasks.motion.rig.bone_layout);
+  part: where the drawn shoulder / hip is buried in the body (deeper than 2 r_k from its edge), the
+  rig's first bending joint goes there (tasks.motion.rig.exit_joints), and the limb's clavicle
+  follows the chest instead of swinging the whole limb about it;
 - membership m_k: 1 inside limb k, 0 in the trunk beyond a join band of `join` × r_k, a smoothstep
   across the band (of the signed distance d(trunk) - d(limb k)); the band lies on the trunk's side,
   so the trunk's rim where the limb leaves it bends with the limb;
-- weights: m_0 · w(trunk bones) + Σ m_k · w(chain k bones), each w the bone-heat weights restricted
+- weights: with s_k the share bone heat gives chain k and M_k = m_k · s_k,
+  (1 - Σ M_k) · w(trunk bones) + Σ M_k · w(chain k bones), each w the bone-heat weights restricted
   to those bones and renormalised, with a little inverse-distance weight on the same bones mixed in
-  so that a vertex bone heat gave none of them still gets a smooth answer.
+  so that a vertex bone heat gave none of them still gets an answer. Inside a limb and across a
+  human's armpit or hip, bone heat's own blend stays; only the trunk beyond the join band loses
+  its limb weight.
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     import numpy as np
 
+BURIED = 2.0  # a drawn shoulder / hip this many limb half-thicknesses inside the body: the limb starts elsewhere
 TRUNK_BONES = ("Hips", "Spine", "Spine1", "Spine2", "Neck", "Head")
 CHAINS: dict[str, tuple[str, ...]] = {
     **{f"{s}Arm": (f"{s}Shoulder", f"{s}Arm", f"{s}ForeArm", f"{s}Hand") for s in ("Left", "Right")},
@@ -40,14 +46,19 @@ CHAIN_JOINTS: dict[str, tuple[str, ...]] = {  # drawing joints along each chain,
 @dataclass(frozen=True)
 class Parts:
     """The part split of one drawing. label (R, R) int: 0 trunk, k + 1 chain k of `chains`, -1 off the mask;
-    membership (K, R, R) float in [0, 1]; radius (K,) limb thickness, px; exits {chain: (2,) x, y pixel}
-    where the chain leaves the trunk (None: the chain starts in its own part); kept: whether a trunk was found."""
+    full (R, R): label, off the mask that of the nearest mask pixel;
+    membership (K, R, R) float in [0, 1]; radius (K,) limb thickness, px; depth (K,) inscribed distance
+    at the chain's drawn shoulder / hip, px; exits {chain: (2,) x, y pixel} where the chain leaves the
+    trunk (None: the chain starts in its own part); kept: whether a trunk was found."""
 
     chains: tuple[str, ...]
     label: "np.ndarray"
+    full: "np.ndarray"
     membership: "np.ndarray"
     radius: "np.ndarray"
+    depth: "np.ndarray"
     exits: dict
+    body_radius: float
     kept: bool
 
 
@@ -67,7 +78,7 @@ def _inside(mask: np.ndarray, pts: np.ndarray) -> np.ndarray:
     return r, c
 
 
-def split_parts(mask: np.ndarray, joints: dict[str, np.ndarray], opening: float = 1.6, join: float = 1.0) -> Parts:
+def split_parts(mask: np.ndarray, joints: dict[str, np.ndarray], opening: float = 1.6, join: float = 2.0) -> Parts:
     """Split the (R, R) bool mask into trunk and limbs from the drawing's 2D joints {name: (2,) x, y pixel}."""
     import numpy as np
     from scipy import ndimage as ndi
@@ -77,6 +88,8 @@ def split_parts(mask: np.ndarray, joints: dict[str, np.ndarray], opening: float 
     dt = ndi.distance_transform_edt(mask)
     chains = tuple(CHAINS)
     radius = np.zeros(len(chains))
+    pr, pc = _inside(mask, np.array([joints[CHAIN_JOINTS[ch][0]] for ch in chains], float))
+    depth = dt[pr, pc]
     distal = []
     for k, ch in enumerate(chains):
         j = [np.asarray(joints[n], float) for n in CHAIN_JOINTS[ch]]
@@ -90,7 +103,8 @@ def split_parts(mask: np.ndarray, joints: dict[str, np.ndarray], opening: float 
     core = [np.asarray(joints[n], float) for n in ("root", "torso")]
     tr, tc = _inside(mask, np.array(core))
     label = np.where(mask, 0, -1)
-    empty = Parts(chains, label, np.zeros((len(chains),) + mask.shape), radius, {ch: None for ch in chains}, False)
+    empty = Parts(chains, label, label, np.zeros((len(chains),) + mask.shape), radius, depth, {ch: None for ch in chains},
+                  False, float(dt.max()))
     if not trunk[tr, tc].any():  # no part of the body is thicker than the limbs: nothing to split
         return empty
     # the trunk is the thick piece the pelvis or chest is in; another thick piece (a big foot, a
@@ -124,12 +138,13 @@ def split_parts(mask: np.ndarray, joints: dict[str, np.ndarray], opening: float 
             continue
         s = d_trunk - ndi.distance_transform_edt(full != k + 1)  # > 0 in the limb, < 0 in the trunk
         band = max(join * radius[k], 1.0)
-        u = np.clip(1.0 + s / band, 0, 1)  # the join lies on the trunk's side: the whole limb moves with its chain
+        chain = [np.asarray(joints[n], float) for n in CHAIN_JOINTS[ch]]
+        exits[ch] = _exit(own, chain) if depth[k] > BURIED * radius[k] else None
+        u = np.clip(1.0 + s / band, 0, 1)
         member[k] = np.where((full == 0) | (full == k + 1), u * u * (3 - 2 * u), 0.0)  # never into another limb
-        exits[ch] = _exit(own, [np.asarray(joints[n], float) for n in CHAIN_JOINTS[ch]])
     total = member.sum(0)
     member /= np.maximum(total, 1.0)[None]
-    return Parts(chains, label, member, radius, exits, True)
+    return Parts(chains, label, full, member, radius, depth, exits, True, float(dt.max()))
 
 
 def _seed(shape, r, c):
@@ -152,7 +167,8 @@ def _exit(own: np.ndarray, joints: list[np.ndarray]) -> np.ndarray | None:
     return pts[hit[0]]
 
 
-def part_weights(verts: np.ndarray, base: np.ndarray, bones: list[dict], parts: Parts, mix: float = 0.05) -> np.ndarray:
+def part_weights(verts: np.ndarray, base: np.ndarray, bones: list[dict], parts: Parts, mix: float = 1e-3,
+                 keep: int = 4) -> np.ndarray:
     """(V, B) weights: each part's bones, blended by membership; (V, 3) rest verts, (V, B) base (bone heat) weights."""
     import numpy as np
 
@@ -162,7 +178,10 @@ def part_weights(verts: np.ndarray, base: np.ndarray, bones: list[dict], parts: 
     side = parts.label.shape[0]
     c = np.clip(np.floor(verts[:, 0]).astype(int), 0, side - 1)
     r = np.clip(np.floor(side - verts[:, 1]).astype(int), 0, side - 1)
-    m = parts.membership[:, r, c].T  # (V, K)
+    # a limb's share is what bone heat gives its chain, cut to its part: the joins stay bone heat's
+    # (an armpit, a hip), only the trunk beyond the join band is taken from the limbs
+    share = np.stack([base[:, [names.index(b) for b in CHAINS[ch] if b in names]].sum(1) for ch in parts.chains], 1)
+    m = parts.membership[:, r, c].T * np.clip(share / np.maximum(base.sum(1, keepdims=True), 1e-12), 0, 1)  # (V, K)
     inv = 1.0 / np.maximum(segment_distances(verts, bones), 0.5) ** 4
 
     def restricted(group: tuple[str, ...]) -> np.ndarray:
@@ -170,10 +189,16 @@ def part_weights(verts: np.ndarray, base: np.ndarray, bones: list[dict], parts: 
         w = np.zeros_like(base)
         d = inv[:, cols] / inv[:, cols].sum(1, keepdims=True)
         h = base[:, cols]
-        w[:, cols] = (h + mix * d) / (h.sum(1, keepdims=True) + mix)
+        g = (h + mix * d) / (h.sum(1, keepdims=True) + mix)
+        # `keep` bones per part, so that a join's blend of two parts stays within the rig's 4 influences
+        # (a cut made later, by limit_influences, would jump between neighbouring vertices)
+        low = np.argsort(-g, axis=1)[:, keep:]
+        np.put_along_axis(g, low, 0.0, axis=1)
+        w[:, cols] = g / g.sum(1, keepdims=True)
         return w
 
-    out = (1.0 - m.sum(1, keepdims=True)) * restricted(TRUNK_BONES)
+    trunk = restricted(TRUNK_BONES)
+    out = (1.0 - m.sum(1, keepdims=True)) * trunk
     for k, ch in enumerate(parts.chains):
         out += m[:, k:k + 1] * restricted(CHAINS[ch])
     return out / out.sum(1, keepdims=True)

@@ -376,7 +376,9 @@ def retarget(motion: Mapping, rig: Mapping, mapping: Mapping[str, str | None] | 
         raise InputError(f"retarget: the rig lacks bones {', '.join(lacking)}, expected the 22 Mixamo-named bones")
     if np.any(np.linalg.norm(t0 - h0, axis=1) <= 0):
         raise InputError("retarget: the rig has a zero-length bone")
-    heads_j = [ix.get(b, -1) for b in bones]
+    # a bone the rig marks follow_parent (an arm's clavicle buried in a big body) turns with its parent
+    rigid = {str(b["name"]) for b in rig["bones"] if b.get("follow_parent")}
+    heads_j = [-1 if b in rigid else ix.get(b, -1) for b in bones]
     times, rot, trans = resample(motion, fps, start_s, end_s)
     pts, wq = _source_pose(motion, rot, trans, M)
     if facing == "first_frame":
