@@ -12,9 +12,10 @@ hips sit deep inside a bulb, so a raised arm lifts the bulb's top into a lump. H
   part: where the drawn shoulder / hip is buried in the body (deeper than 2 r_k from its edge), the
   rig's first bending joint goes there (tasks.motion.rig.exit_joints), and the limb's clavicle
   follows the chest instead of swinging the whole limb about it;
-- membership m_k: 1 inside limb k, 0 in the trunk beyond a join band of `join` × r_k, a smoothstep
-  across the band (of the signed distance d(trunk) - d(limb k)); the band lies on the trunk's side,
-  so the trunk's rim where the limb leaves it bends with the limb;
+- membership m_k: 1 inside limb k, falling off with the distance from it by a smoothstep to 0 at
+  `join` × r_k (no less than RIM × the body's inscribed radius, so a stick's join spans a few
+  mesh edges): the band lies outside the limb (on the trunk, or on another limb the drawing
+  joins it to), so the whole limb moves with its chain and the rim it leaves from bends with it;
 - weights: with s_k the share bone heat gives chain k and M_k = m_k · s_k,
   (1 - Σ M_k) · w(trunk bones) + Σ M_k · w(chain k bones), each w the bone-heat weights restricted
   to those bones and renormalised, with a little inverse-distance weight on the same bones mixed in
@@ -31,6 +32,7 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     import numpy as np
 
+RIM = 0.15  # a stick limb's join is no narrower than this fraction of the body's inscribed radius
 BURIED = 2.0  # a drawn shoulder / hip this many limb half-thicknesses inside the body: the limb starts elsewhere
 TRUNK_BONES = ("Hips", "Spine", "Spine1", "Spine2", "Neck", "Head")
 CHAINS: dict[str, tuple[str, ...]] = {
@@ -58,7 +60,6 @@ class Parts:
     radius: "np.ndarray"
     depth: "np.ndarray"
     exits: dict
-    body_radius: float
     kept: bool
 
 
@@ -104,7 +105,7 @@ def split_parts(mask: np.ndarray, joints: dict[str, np.ndarray], opening: float 
     tr, tc = _inside(mask, np.array(core))
     label = np.where(mask, 0, -1)
     empty = Parts(chains, label, label, np.zeros((len(chains),) + mask.shape), radius, depth, {ch: None for ch in chains},
-                  False, float(dt.max()))
+                  False)
     if not trunk[tr, tc].any():  # no part of the body is thicker than the limbs: nothing to split
         return empty
     # the trunk is the thick piece the pelvis or chest is in; another thick piece (a big foot, a
@@ -129,22 +130,18 @@ def split_parts(mask: np.ndarray, joints: dict[str, np.ndarray], opening: float 
     # off the mask (the mesh's rim), a pixel takes the part of the nearest mask pixel
     _, (ir, ic) = ndi.distance_transform_edt(~mask, return_indices=True)
     full = label[ir, ic]
-    d_trunk = ndi.distance_transform_edt(full != 0)
     exits: dict = {}
     for k, ch in enumerate(chains):
         own = label == k + 1
         if not own.any():
             exits[ch] = None
             continue
-        s = d_trunk - ndi.distance_transform_edt(full != k + 1)  # > 0 in the limb, < 0 in the trunk
-        band = max(join * radius[k], 1.0)
+        band = max(join * radius[k], RIM * float(dt.max()), 1.0)
         chain = [np.asarray(joints[n], float) for n in CHAIN_JOINTS[ch]]
         exits[ch] = _exit(own, chain) if depth[k] > BURIED * radius[k] else None
-        u = np.clip(1.0 + s / band, 0, 1)
-        member[k] = np.where((full == 0) | (full == k + 1), u * u * (3 - 2 * u), 0.0)  # never into another limb
-    total = member.sum(0)
-    member /= np.maximum(total, 1.0)[None]
-    return Parts(chains, label, full, member, radius, depth, exits, True, float(dt.max()))
+        u = np.clip(1.0 - ndi.distance_transform_edt(full != k + 1) / band, 0, 1)
+        member[k] = u * u * (3 - 2 * u)
+    return Parts(chains, label, full, member, radius, depth, exits, True)
 
 
 def _seed(shape, r, c):
@@ -167,8 +164,7 @@ def _exit(own: np.ndarray, joints: list[np.ndarray]) -> np.ndarray | None:
     return pts[hit[0]]
 
 
-def part_weights(verts: np.ndarray, base: np.ndarray, bones: list[dict], parts: Parts, mix: float = 1e-3,
-                 keep: int = 4) -> np.ndarray:
+def part_weights(verts: np.ndarray, base: np.ndarray, bones: list[dict], parts: Parts, mix: float = 1e-3) -> np.ndarray:
     """(V, B) weights: each part's bones, blended by membership; (V, 3) rest verts, (V, B) base (bone heat) weights."""
     import numpy as np
 
@@ -189,11 +185,7 @@ def part_weights(verts: np.ndarray, base: np.ndarray, bones: list[dict], parts: 
         w = np.zeros_like(base)
         d = inv[:, cols] / inv[:, cols].sum(1, keepdims=True)
         h = base[:, cols]
-        g = (h + mix * d) / (h.sum(1, keepdims=True) + mix)
-        # `keep` bones per part, so that a join's blend of two parts stays within the rig's 4 influences
-        # (a cut made later, by limit_influences, would jump between neighbouring vertices)
-        low = np.argsort(-g, axis=1)[:, keep:]
-        np.put_along_axis(g, low, 0.0, axis=1)
+        g = h + mix * d
         w[:, cols] = g / g.sum(1, keepdims=True)
         return w
 

@@ -48,7 +48,7 @@ class RigParams(Params):
                         "the drawn limb, the trunk follows the spine, neck and head")
     trunk_opening: float = Field(1.6, gt=0, le=8, description="the trunk is the mask opened by a disc this many "
                                  "times the thickest limb's inscribed distance, ratio")
-    join_width: float = Field(2.0, ge=0, le=8, description="width of the limb-trunk join, in the limb's "
+    join_width: float = Field(2.0, ge=0, le=16, description="width of the limb-trunk join, in the limb's "
                               "inscribed distances (its half-thickness), ratio")
     exit_limit: float = Field(0.75, ge=0, le=0.95, description="a limb's first bending joint moves at most this "
                               "far along its upper bone to where the limb leaves the trunk, fraction of the bone")
@@ -202,8 +202,9 @@ def limit_influences(w: np.ndarray, k: int = MAX_INFLUENCES) -> tuple[np.ndarray
     return idx.astype(np.int64), top / s
 
 
-def exit_joints(joints: np.ndarray, parts, limit: float) -> np.ndarray:
-    """(16, 2) joints with each buried shoulder / hip moved along its upper bone to where its limb leaves the trunk.
+def exit_joints(joints: np.ndarray, parts, limit: float) -> tuple[np.ndarray, set[str]]:
+    """(16, 2) joints with each buried shoulder / hip moved along its upper bone to where its limb leaves the
+    trunk, and the chains whose limb leaves it past `limit` of that bone (at the elbow or knee, or beyond).
 
     The rig's first bending joint of a limb drawn outside the body (tasks.motion.body_parts.Parts.exits)
     sits where the drawn limb starts, at most `limit` of the way to the elbow / knee; joints.json
@@ -214,25 +215,30 @@ def exit_joints(joints: np.ndarray, parts, limit: float) -> np.ndarray:
     from tasks.common.joints import JOINT_NAMES
     from tasks.motion.body_parts import CHAIN_JOINTS
 
-    out = np.array(joints, np.float64)
+    out, past = np.array(joints, np.float64), set()
     for ch, e in parts.exits.items():
-        a, b = (JOINT_NAMES.index(n) for n in CHAIN_JOINTS[ch][:2])
         if e is None:  # the drawn joint is where the limb starts (a human's shoulder at the trunk's edge)
             continue
+        a, b = (JOINT_NAMES.index(n) for n in CHAIN_JOINTS[ch][:2])
         d = out[b] - out[a]
-        t = float(np.clip(np.dot(np.asarray(e) - out[a], d) / max(float(d @ d), 1e-9), 0.0, limit))
-        out[a] = out[a] + t * d
-    return out
+        t = float(np.dot(np.asarray(e) - out[a], d) / max(float(d @ d), 1e-9))
+        if t > limit:
+            past.add(ch)
+        out[a] = out[a] + float(np.clip(t, 0.0, limit)) * d
+    return out, past
 
 
-def rigid_clavicles(bones: list[dict], parts) -> list[dict]:
-    """Mark the Shoulder bone of each arm that leaves the body away from its drawn shoulder `follow_parent`.
+def rigid_bones(bones: list[dict], parts, past: set[str]) -> list[dict]:
+    """Mark `follow_parent` the bones of a limb drawn outside the body that lie inside it.
 
-    Its head is deep in the chest, so any turn of it would swing the whole arm, and the join with
-    it, about the chest: retarget then turns it with its parent (tasks.motion.retarget_solve).
+    An arm's Shoulder bone starts deep in the chest: any turn of it would swing the whole arm, and
+    its join, about the chest. Where the limb leaves the body at its elbow or knee (`past`), the
+    upper bone is inside the body too, and its turn would pull the visible limb off the rim.
+    retarget turns such a bone with its parent (tasks.motion.retarget_solve).
     """
-    moved = {ch[:-3] for ch in parts.chains if ch.endswith("Arm") and parts.exits[ch] is not None}
-    return [dict(b, follow_parent=True) if b["name"] in {f"{s}Shoulder" for s in moved} else b for b in bones]
+    rigid = {f"{ch[:-3]}Shoulder" for ch in parts.chains if ch.endswith("Arm") and parts.exits[ch] is not None}
+    rigid |= {f"{ch[:-3]}{'Arm' if ch.endswith('Arm') else 'UpLeg'}" for ch in past}
+    return [dict(b, follow_parent=True) if b["name"] in rigid else b for b in bones]
 
 
 def skin(verts, faces, bones, mesh_ob, arm_ob, method: str, parts=None) -> tuple[np.ndarray, np.ndarray, str, int]:
@@ -294,11 +300,11 @@ def rig(ctx: TaskContext, params: RigParams, prepared: Path, mesh: Path) -> None
             from tasks.motion.body_parts import split_parts
 
             parts = split_parts(mask > 0, dict(zip(JOINT_NAMES, joints)), params.trunk_opening, params.join_width)
-            joints = exit_joints(joints, parts, params.exit_limit)
+            joints, past = exit_joints(joints, parts, params.exit_limit)
         j3 = dict(zip(JOINT_NAMES, lift_joints(joints, zf, zb)))
         bones = bone_layout(j3, np.isfinite(zf), zf, params)
         if parts is not None:
-            bones = rigid_clavicles(bones, parts)
+            bones = rigid_bones(bones, parts, past)
     print(f"rig: {len(bones)} bones, {len(verts)} vertices", flush=True)
     bpy_scene.reset()
     mesh_ob = bpy_scene.add_mesh("character", verts, faces, {"color": colors / 255.0}, "color")

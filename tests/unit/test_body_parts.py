@@ -16,7 +16,7 @@ from tasks.common.joints import JOINT_NAMES
 from tasks.evaluation.rig_metrics import pose_scores, rig_scores
 from tasks.motion.body_parts import split_parts
 from tasks.motion.rig import (RigParams, biharmonic_weights, bone_layout, exit_joints, lift_joints, limit_influences,
-                             rigid_clavicles)
+                             rigid_bones)
 from tasks.synth.stick_bodies import draw_body
 
 MOTIONS = Path(__file__).resolve().parents[2] / "examples" / "motions"
@@ -36,9 +36,9 @@ def built(kind: str, parts: bool = True):
     zf, zb = depth_maps(verts, faces, mask.shape[0])
     joints = np.array([j[n] for n in JOINT_NAMES], float)
     split = split_parts(mask, dict(zip(JOINT_NAMES, joints)))
-    moved = exit_joints(joints, split, RigParams().exit_limit) if parts else joints
+    moved, past = exit_joints(joints, split, RigParams().exit_limit) if parts else (joints, set())
     bones = bone_layout(dict(zip(JOINT_NAMES, lift_joints(moved, zf, zb))), np.isfinite(zf), zf, RigParams())
-    bones = rigid_clavicles(bones, split) if parts else bones
+    bones = rigid_bones(bones, split, past) if parts else bones
     w = biharmonic_weights(verts, faces, bones)
     if parts:
         from tasks.motion.body_parts import part_weights
