@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     import numpy as np
 
-RIM = 0.15  # a stick limb's join is no narrower than this fraction of the body's inscribed radius
+RIM = 0.5  # a join is no narrower than this fraction of the body's inscribed radius (sticks on a big body)
 BURIED = 2.0  # a drawn shoulder / hip this many limb half-thicknesses inside the body: the limb starts elsewhere
 TRUNK_BONES = ("Hips", "Spine", "Spine1", "Spine2", "Neck", "Head")
 CHAINS: dict[str, tuple[str, ...]] = {
