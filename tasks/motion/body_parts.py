@@ -6,15 +6,16 @@ hips sit deep inside a bulb, so a raised arm lifts the bulb's top into a lump. H
 - each limb's thickness r_k is the median inscribed distance (distance to the mask's edge) along
   its distal segment (elbow -> hand, knee -> ankle);
 - the trunk is the piece of the mask opened by a disc `opening` × the thickest limb's r (what no
-  limb is thick enough to be) that holds the pelvis or chest; any other mask part belongs to a limb if that limb's distal segment
-  runs through it (split between limbs by the nearest chain), else to the trunk (ears, hair, a neck);
+  limb is thick enough to be) that holds the pelvis or chest; any other mask part belongs to a
+  limb if that limb's distal segment runs through it (split between limbs by the nearest chain),
+  else to the trunk (ears, hair, a neck);
 - a limb leaves the trunk where its chain, walked from the shoulder or hip, first enters its own
   part: where the drawn shoulder / hip is buried in the body (deeper than 2 r_k from its edge), the
-  rig's first bending joint goes there (tasks.motion.rig.exit_joints), and the limb's clavicle
-  follows the chest instead of swinging the whole limb about it;
+  rig's first bending joint goes there (tasks.motion.rig.exit_joints), and the bones left inside
+  the body follow their parent (tasks.motion.rig.rigid_bones);
 - membership m_k: 1 inside limb k, falling off with the distance from it by a smoothstep to 0 at
-  `join` × r_k (no less than RIM × the body's inscribed radius, so a stick's join spans a few
-  mesh edges): the band lies outside the limb (on the trunk, or on another limb the drawing
+  `join` × r_k, and no less than RIM × the body's largest inscribed distance (a stick's own
+  thickness would make its join one mesh edge wide): the band lies outside the limb (on the trunk, or on another limb the drawing
   joins it to), so the whole limb moves with its chain and the rim it leaves from bends with it;
 - weights: with s_k the share bone heat gives chain k and M_k = m_k · s_k,
   (1 - Σ M_k) · w(trunk bones) + Σ M_k · w(chain k bones), each w the bone-heat weights restricted
