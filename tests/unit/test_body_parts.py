@@ -91,6 +91,8 @@ def test_stick_limbs_bend_where_they_leave_the_body(kind):
             assert np.linalg.norm(px - drawn) > 10, (bone, px, drawn)  # moved off the drawn joint ...
             r, c = int(px[1]), int(px[0])
             assert (split.label[r - 3:r + 4, c - 3:c + 4] == 0).any(), bone  # ... to the trunk's edge
+    rigid = {x["name"] for x in bones if x.get("follow_parent")}
+    assert {"LeftShoulder", "RightShoulder"} <= rigid  # the clavicles inside the body swing nothing
 
 
 def test_thick_limbs_still_bend_at_the_shoulders_and_hips():
@@ -101,6 +103,7 @@ def test_thick_limbs_still_bend_at_the_shoulders_and_hips():
                         ("RightUpLeg", "right_hip")):
         px = np.array([b[bone]["head"][0] - 0.5, mask.shape[0] - b[bone]["head"][1] - 0.5])
         assert np.linalg.norm(px - joints[JOINT_NAMES.index(joint)]) < 1.5, bone
+    assert not any(x.get("follow_parent") for x in bones) and not any(e is not None for e in split.exits.values())
     s = rig_scores(verts, bones, idx, wt, mask)
     assert s["core_limb_weight"] <= 0.10 and s["own_chain_share"] >= 0.9, s
 

@@ -78,3 +78,33 @@ def test_bundled_motions_keep_the_head_upright_in_the_first_frame(stem):
     assert standing_rest(rest_pose(motion_arrays(bvh, 0, 1)["parents"], motion_arrays(bvh, 0, 1)["offsets"])[0],
                          map_skeleton(list(bvh.names)).index), stem  # T-poses: measured from the rest
     assert abs(head_roll_deg(r.rotations[:1], r.bones)[0]) <= 10, stem
+
+
+def test_head_roll_is_the_twist_about_the_viewing_axis():
+    from tasks.motion.quaternions import matrix_to_quat
+
+    def rz(deg):
+        a = np.radians(deg)
+        return matrix_to_quat(np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1.0]]))
+
+    def rx(deg):
+        a = np.radians(deg)
+        return matrix_to_quat(np.array([[1.0, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]]))
+
+    bones = ["Neck", "Head"]
+    q = np.stack([np.stack([rz(10), quat_mul(rz(10), rz(30))]), np.stack([rz(0), rx(40)])])  # (2 frames, 2 bones, 4)
+    roll = head_roll_deg(q, bones)
+    assert roll[0] == pytest.approx(30, abs=1e-6) and abs(roll[1]) < 1e-6  # a nod is no roll
+
+
+def test_a_follow_parent_bone_turns_with_its_parent():
+    bvh = parse_bvh((MOTIONS / "dab.bvh").read_bytes())
+    rig = make_rig(30)
+    for b in rig["bones"]:
+        if b["name"] == "LeftShoulder":
+            b["follow_parent"] = True
+    r = retarget(motion_arrays(bvh, 0, bvh.num_frames), rig, fps=30)
+    i, p = r.bones.index("LeftShoulder"), r.bones.index("Spine2")
+    assert np.allclose(r.rotations[:, i], r.rotations[:, p]) and not r.mapped[i]
+    free = retarget(motion_arrays(bvh, 0, bvh.num_frames), make_rig(30), fps=30)
+    assert not np.allclose(free.rotations[:, i], free.rotations[:, p], atol=1e-3)
