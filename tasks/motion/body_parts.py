@@ -17,6 +17,9 @@ hips sit deep inside a bulb, so a raised arm lifts the bulb's top into a lump. H
   `join` × r_k, and no less than RIM × the body's largest inscribed distance (a stick's own
   thickness would make its join one mesh edge wide): the band lies outside the limb (on the trunk, or on another limb the drawing
   joins it to), so the whole limb moves with its chain and the rim it leaves from bends with it;
+- a limb whose drawn shoulder / hip is not buried (a human's, at the trunk's edge) also keeps
+  m_k = 1 over the body's rim, fading to 0 from CORE - RIM_FADE to CORE × the largest inscribed
+  distance: there bone heat's own blend stays, and only the thick core is the trunk's alone;
 - weights: with s_k the share bone heat gives chain k and M_k = m_k · s_k,
   (1 - Σ M_k) · w(trunk bones) + Σ M_k · w(chain k bones), each w the bone-heat weights restricted
   to those bones and renormalised, with a little inverse-distance weight on the same bones mixed in
@@ -34,6 +37,7 @@ if TYPE_CHECKING:
     import numpy as np
 
 RIM = 0.5  # a join is no narrower than this fraction of the body's inscribed radius (sticks on a big body)
+CORE, RIM_FADE = 0.5, 0.35  # a human's core: inscribed distance >= CORE × its maximum, faded in over RIM_FADE
 BURIED = 2.0  # a drawn shoulder / hip this many limb half-thicknesses inside the body: the limb starts elsewhere
 TRUNK_BONES = ("Hips", "Spine", "Spine1", "Spine2", "Neck", "Head")
 CHAINS: dict[str, tuple[str, ...]] = {
@@ -130,7 +134,7 @@ def split_parts(mask: np.ndarray, joints: dict[str, np.ndarray], opening: float 
     member = np.zeros((len(chains),) + mask.shape)
     # off the mask (the mesh's rim), a pixel takes the part of the nearest mask pixel
     _, (ir, ic) = ndi.distance_transform_edt(~mask, return_indices=True)
-    full = label[ir, ic]
+    full, dt_full = label[ir, ic], dt[ir, ic]
     exits: dict = {}
     for k, ch in enumerate(chains):
         own = label == k + 1
@@ -141,6 +145,10 @@ def split_parts(mask: np.ndarray, joints: dict[str, np.ndarray], opening: float 
         chain = [np.asarray(joints[n], float) for n in CHAIN_JOINTS[ch]]
         exits[ch] = _exit(own, chain) if depth[k] > BURIED * radius[k] else None
         u = np.clip(1.0 - ndi.distance_transform_edt(full != k + 1) / band, 0, 1)
+        if exits[ch] is None:
+            # a limb starting at the body's edge (a human's) keeps bone heat's blend on the trunk's
+            # rim too; only the body's core, where the trunk is thickest, is the trunk's alone
+            u = np.maximum(u, np.clip((CORE * dt_full.max() - dt_full) / (RIM_FADE * dt_full.max()), 0, 1))
         member[k] = u * u * (3 - 2 * u)
     return Parts(chains, label, full, member, radius, depth, exits, True)
 
