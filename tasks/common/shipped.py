@@ -20,7 +20,7 @@ WEIGHTS = Path(__file__).resolve().parents[1] / "weights"
 # file name -> (xxh3-128, the make target that writes it)
 PINNED = {
     "keypoints.pt": ("85244c8eacf826f1888f1c77c8ffc6d9", "make weights-keypoints"),
-    "segment_net.pt": ("26f8eb48585e5c458fc8df7af8c3aaaa", "make weights-segment"),
+    "segment_net.pt": ("0c81d5f01e415594f0d0f28e1e86c3f4", "make weights-segment"),
 }
 
 
