@@ -18,9 +18,10 @@ page of text). A photo whose median level is under PAPER_LEVEL shows no paper at
 **The score** among the candidates that pass is agreement: a candidate's IoU with the other passing
 candidates, best first. Two candidates agree when their IoU is at least AGREE_IOU; the first of an
 agreeing pair in PREFERENCE order wins (ink's and faint's edges are the ink's own; the network's are
-coarser). When no two agree, the network wins if it passed (it was trained on faint strokes,
-tables and shadows, which is where the classical methods break), else the classical candidate
-whose outline is most closed: the largest share of its edge on ink. When nothing passes,
+coarser). When no two agree, ink wins if its outline is bold and closed (BOLD_EDGE, BOLD_CLOSURE:
+a clean drawing the network misreads), else the network if it passed (it was trained on faint
+strokes, tables and shadows, which is where the classical methods break), else the classical
+candidate whose outline is most closed: the largest share of its edge on ink. When nothing passes,
 `segment_auto` raises InputError naming what each method saw.
 """
 
@@ -53,6 +54,9 @@ PAPER_LEVEL = 90
 # Candidates agree at this IoU.
 AGREE_IOU = 0.75
 PREFERENCE = ("ink", "faint", "net")
+# When no two agree, the classical mask still wins when its edge is this dark against the paper (share of
+# the paper's level: bold drawings 0.26-0.66, faint ones 0.05-0.19 on the tuning photos) and this closed.
+BOLD_EDGE, BOLD_CLOSURE = 0.25, 0.9
 
 
 @dataclass(frozen=True)
@@ -138,6 +142,9 @@ def pick(cands: dict[str, Segmentation], why: dict[str, str | None], rgb: np.nda
         for b in ok:
             if a != b and iou(cands[a].mask, cands[b].mask) >= AGREE_IOU:
                 return a, f"agrees with {b}"
+    if rgb is not None and "ink" in ok and boldness(rgb, cands["ink"].mask) >= BOLD_EDGE \
+            and closure(rgb, cands["ink"].mask) >= BOLD_CLOSURE:
+        return "ink", "no two agree; a bold closed outline"
     if "net" in ok:
         return "net", "no two agree; the network"
     if rgb is None or len(ok) == 1:
@@ -189,3 +196,21 @@ def segment_auto(rgb: np.ndarray, work_size: int = 1000, block: int = 51, offset
                          f"({'; '.join(report)}); expected one drawing on paper: give its mask with "
                          f"`mask = \"...\"` (0/255 PNG, the photo's size)")
     return Choice(cands[name], name, report + (f"kept {name}: {how}",))
+
+
+def boldness(rgb: np.ndarray, mask: np.ndarray) -> float:
+    """Median darkness of an (H, W) bool mask's edge against the paper just outside, 0..1 of the paper."""
+    import cv2
+    import numpy as np
+
+    from tasks.image.ink import local_mean
+
+    m8 = mask.astype(np.uint8)
+    edge = mask & (cv2.erode(m8, np.ones((3, 3), np.uint8), iterations=2) == 0)
+    if not edge.any():
+        return 0.0
+    dark = rgb.min(axis=2).astype(np.float32)
+    outside = cv2.dilate(m8, np.ones((3, 3), np.uint8), iterations=3) == 0
+    paper = np.maximum(local_mean(dark, outside, 4.0)[0], 1.0)
+    inkl = cv2.erode(dark, np.ones((3, 3), np.uint8))
+    return float(np.median(np.clip((paper - inkl) / paper, 0, 1)[edge]))

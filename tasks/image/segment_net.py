@@ -1,9 +1,9 @@
-"""Segment the character in a photo of a drawing with a small U-Net (issue 11): the learned
-alternative to the classical tasks.image.segment (measured in docs/prepare.md, "Segmentation:
-learned net": it wins on faint pencil drawings only, so the classical path stays the default).
+"""Segment the character in a photo of a drawing with a small U-Net: the learned candidate beside the
+classical tasks.image.segment (measured in docs/prepare.md, "Segmentation: learned net": it wins on
+faint pencil and phone photos, the classical path on bold drawings' edges).
 
 The network and its input live in tasks.image.segment_unet: the photo shrunk to a long side of
-`size` (256) px, RGB over the paper's white plus a flat-fielded darkness channel, a U-Net folded
+`size` (512) px, RGB over the paper's white plus a flat-fielded darkness channel, a U-Net folded
 2x2 into channels with dilated convolutions at stride 16, one foreground logit per input pixel
 (the character's silhouette and all its ink, paper holes between limbs and body left out, as
 synth_photos' masks have it).
@@ -14,7 +14,8 @@ hysteresis (THRESHOLD, LOW_THRESHOLD), the character kept with tasks.image.segme
 (which also counts the characters), holes filled when tiny (HOLE_FILL) or when the network leaned
 towards foreground there (HOLE_PROB; other paper holes it leaves out itself), and the edge moved to
 the outer edge of the outline stroke with tasks.image.ink.snap_edge (SNAP_REACH; the network's edge
-at 256 px is a few working pixels coarse). `segment_auto` runs both methods and keeps one (`choose`).
+at 512 px is a couple of working pixels coarse). tasks.image.segment_auto makes it one candidate of
+seg_method "auto"; `choose` is the two-way pick the training evaluation (eval_segment) reports.
 
 Weights files are {"format": FORMAT, "config": {...}, "state_dict": {...}} as train_segment writes
 them; the shipped ones are tasks/weights/segment_net.pt, pinned in tasks.common.shipped. torch, numpy and
@@ -48,7 +49,7 @@ HOLE_FILL = 0.002
 # ... and so are holes where the network's mean probability is at least this (an outline's inside it
 # was unsure of; the paper between an arm and the body it puts near 0), 0..1.
 HOLE_PROB = 0.2
-# segment_auto keeps the classical mask when it overlaps the network's at least this much, IoU 0..1 ...
+# choose keeps the classical mask when it overlaps the network's at least this much, IoU 0..1 ...
 AGREE_IOU = 0.6
 # ... or when the classical mask's area is within this range of the network's, ratio.
 AGREE_AREA = (0.6, 1.6)
@@ -145,10 +146,3 @@ def choose(classical: Segmentation, net: Segmentation, agree: float = AGREE_IOU)
     ratio = float(classical.mask.sum()) / max(float(net.mask.sum()), 1.0)
     lost_or_flooded = not (AGREE_AREA[0] <= ratio <= AGREE_AREA[1])
     return (net, "net") if overlap < agree and lost_or_flooded else (classical, "classical")
-
-
-def segment_auto(rgb: np.ndarray, weights: Path | None = None, agree: float = AGREE_IOU) -> Segmentation:
-    """Segment an (H, W, 3) uint8 photo both ways and keep one (see `choose`)."""
-    from tasks.image.segment import segment
-
-    return choose(segment(rgb), segment_net(rgb, weights), agree)[0]

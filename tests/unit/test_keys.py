@@ -34,9 +34,9 @@ def test_pinned_default_params_of_pipeline_tasks():
     # Changing a task's defaults changes its results: make it a conscious edit of this table.
     import xxhash
 
-    pinned = {"prepare": "ddec6af3dfd76713",  # issue 11: seg_method, seg_gap, seg_holes, joints_model
+    pinned = {"prepare": "a7f9fc8a0bbe616a",  # 2026-12-23: seg_method "auto" by default (docs/prepare.md)
               "contour_mask_baseline": "c780d039d667448a",
-              "inpaint": "50571dc589bf6545",  # session 5: dilate 2 -> 0 (docs/contour-removal.md sweep)
+              "inpaint": "50571dc589bf6545",  # dilate 2 -> 0 (docs/contour-removal.md sweep)
               "read_motion": "5a0601f18b88f3dd"}
     for name, digest in pinned.items():
         params = get_task(name).params().model_dump(mode="json")

@@ -174,3 +174,25 @@ def test_synth_bipeds_output_unchanged(tmp_path):
             "mask.png": "d1576fafd78c33f06f8be720c8de99967a290960628c41c99624182fba79d37f"}
     for f, h in want.items():
         assert hashlib.sha256((tmp_path / f).read_bytes()).hexdigest() == h, f
+
+
+def test_faint_kind_shows_a_table_light_strokes_and_a_shadow(tmp_path):
+    from tasks.synth.drawn_layers import FAINT_INKS
+
+    p = SynthPhotosParams(resolution=320, kinds=("faint",))
+    darkest = [min(lo) for lo, _ in FAINT_INKS.values()]
+    for seed in (0, 1, 2):
+        photo_one(tmp_path / str(seed), seed, p)
+        meta = json.loads((tmp_path / str(seed) / "meta.json").read_text())
+        assert meta["kind"] == "faint" and "shadow" in meta["effects"] and meta["effects"]["table"]["edges"]
+        stroke = meta["character"]["stroke"] if "stroke" in meta["character"] else None
+        if stroke:
+            assert min(stroke["color"]) >= min(darkest)  # a light medium, never a dark pen
+        photo, mask, _ = sample(tmp_path / str(seed))
+        h, w = mask.shape
+        for e in meta["effects"]["table"]["edges"]:  # the table band along that side holds no character
+            d = int(e["depth_px"] * 0.5)
+            band = {"top": mask[:d], "bottom": mask[h - d:], "left": mask[:, :d], "right": mask[:, w - d:]}[e["side"]]
+            assert not band.any()
+    # Asked for by name only: the default kinds (and so every cached default photo) are unchanged.
+    assert "faint" not in KINDS
