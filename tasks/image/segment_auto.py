@@ -163,6 +163,8 @@ def segment_auto(rgb: np.ndarray, work_size: int = 1000, block: int = 51, offset
     """Segment an (H, W, 3) uint8 photo with every candidate method and keep one (module docstring).
 
     Raises InputError when no candidate passes the gate."""
+    from concurrent.futures import ThreadPoolExecutor
+
     import numpy as np
 
     from tasks.image.segment import segment, shrink
@@ -183,8 +185,12 @@ def segment_auto(rgb: np.ndarray, work_size: int = 1000, block: int = 51, offset
     def add(name: str, seg: Segmentation) -> None:
         cands[name], why[name] = seg, silly(seg.mask, sheet_share, seg.characters)
 
-    add("ink", segment(rgb, work_size, block, offset, gap=gap, holes=holes))
-    add("net", segment_net(rgb, weights))
+    # The two are independent and release the GIL (OpenCV, torch): side by side on two cores.
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        ink = pool.submit(segment, rgb, work_size, block, offset, gap=gap, holes=holes)
+        net = pool.submit(segment_net, rgb, weights)
+        add("ink", ink.result())
+        add("net", net.result())
     ok = [n for n in cands if why[n] is None]
     if len(ok) < 2 or iou(cands["ink"].mask, cands["net"].mask) < AGREE_IOU:
         add("faint", segment(rgb, work_size, block, offset, gap=gap, holes=holes, faint=True))
