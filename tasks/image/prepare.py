@@ -266,7 +266,11 @@ def prepare(
                           prep.joints, max(2, prep.drawing.shape[0] // 128))
     doc["characters_seen"] = seen
     if got.method:
-        doc["segmentation"] = {"method": got.method, "candidates": list(got.candidates)}
+        # Only the choice goes into the artifact: the candidates' own figures move with every retrained
+        # network and would re-key everything downstream of an unchanged mask. They go to the task log.
+        doc["segmentation"] = {"method": got.method}
+        for line in got.candidates:
+            print(f"segmentation: {line}", flush=True)
     (ctx.out / "joints.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
     write_png(ctx.out / "overlay.png", drawn)
 
