@@ -8,7 +8,7 @@ JOBS   ?= 2
 VIEWER := spinup/viewer
 VIEWER_JS := $(VIEWER)/dist/viewer.js
 
-.PHONY: install viewer browser demo paper test test-all regress regress-update bench weights weights-keypoints weights-segment eval-contour clean-store
+.PHONY: install viewer browser demo paper lint test test-all regress regress-update bench weights weights-keypoints weights-segment eval-contour clean-store
 
 install: $(STAMP) $(VIEWER_JS)
 
@@ -51,6 +51,10 @@ demo: $(STAMP) $(VIEWER_JS)
 	$(SPINUP) report workflows/demo.toml out/demo/report
 	@echo "animations: $(CURDIR)/out/demo/animations/CHAR/MOTION/CAMERA.gif|.mp4 (every stage: out/demo/<target>/<task>/; store: $(CURDIR)/.spinup)"
 	@echo "report (3D viewer, drawings, clips): file://$(CURDIR)/out/demo/report/index.html"
+
+# ruff's pyflakes, isort, bugbear and pyupgrade rules ([tool.ruff] in pyproject.toml; docs/architecture.md).
+lint: $(STAMP)
+	$(PY) -m ruff check .
 
 test: $(STAMP) $(VIEWER_JS) browser
 	$(PY) -m pytest -q -m "not slow"

@@ -148,7 +148,7 @@ def cmd_status(args) -> int:
 
     loaded = runs.load(args.job)
     done = runs.dry_run(loaded, open_store(args))
-    for name, wanted in loaded.graph.targets.items():
+    for name in loaded.graph.targets:
         ids = [n.id for n in loaded.graph.select([name])]
         ok = sum(done[i].status == "cached" for i in ids)
         print(f"{name:<30} {ok}/{len(ids)} tasks up to date" + ("" if ok < len(ids) else "  (done)"))

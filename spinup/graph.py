@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable, Union
 
 from spinup.errors import UsageError
 from spinup.task import Params
@@ -25,13 +25,13 @@ class Node:
     task: str
     target: str
     params: Params
-    inputs: dict[str, Union[Source, "Node", list["Node"], None]]  # a list arrives as <name>/0, <name>/1, ...
+    inputs: dict[str, Source | Node | list[Node] | None]  # a list arrives as <name>/0, <name>/1, ...
 
     @property
     def id(self) -> str:
         return f"{self.target}:{self.task}"
 
-    def upstream(self) -> list["Node"]:
+    def upstream(self) -> list[Node]:
         out: list[Node] = []
         for v in self.inputs.values():
             out.extend(v if isinstance(v, list) else [v] if isinstance(v, Node) else [])

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from spinup.errors import CorruptObjectError, JobError, StoreError, shown
 from spinup.graph import Graph, Node

@@ -10,8 +10,9 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 from spinup.graph import Node, Source
 from spinup.keys import task_key

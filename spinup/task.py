@@ -18,9 +18,10 @@ from __future__ import annotations
 import inspect
 import sys
 import time
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, Iterable, Iterator, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field  # noqa: F401  (re-exported: tasks import Field from here)
 
@@ -31,7 +32,7 @@ if TYPE_CHECKING:
 
 T = TypeVar("T")
 
-REGISTRY: dict[str, "TaskDef"] = {}
+REGISTRY: dict[str, TaskDef] = {}
 # Task name -> module that defines it, as workflows hand it over (`register_catalog`); imported on first use.
 CATALOG: dict[str, str] = {}
 # Project packages whose definitions count toward a task's code version when its code can reach them

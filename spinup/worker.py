@@ -16,8 +16,9 @@ import threading
 import time
 import traceback
 import uuid
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from spinup.errors import CorruptObjectError, InputError, SpinupError, StaleInputError, TaskError, shown
 from spinup.task import TaskContext, get_task

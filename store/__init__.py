@@ -49,7 +49,7 @@ class Store:
         self.actions = ActionCache(self.root, self.objects)
         self.stats = StatCache(self.root / "statcache.sqlite")
 
-    def init(self) -> "Store":
+    def init(self) -> Store:
         """Create the store's directories (idempotent). A store is only ever created in a missing or
         empty folder: an existing folder with anything in it and no FORMAT marker is refused, so
         ``--store ~`` can never make gc delete a user's files."""

@@ -20,8 +20,9 @@ import os
 import re
 import tempfile
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any
 
 from store.errors import CorruptObjectError, StoreError, shown
 from store.objects import ObjectStore, canonical_json, check_entries, fsync_dir, is_digest, make_dirs

@@ -18,8 +18,8 @@ import os
 import re
 import stat
 import tempfile
+from collections.abc import Iterator, Mapping
 from pathlib import Path
-from typing import Iterator, Mapping
 
 import xxhash
 

@@ -24,11 +24,10 @@ from pydantic import Field
 from spinup.errors import JobError
 from spinup.graph import Graph, Source
 from spinup.job import Job
+from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
 from workflows.contour_training import HeldoutOptions, parse_seeds, synth_chunks
 from workflows.drawing_spinup import SHIPPED_WEIGHTS
-from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
 from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
-
 
 LABELS = Path(__file__).resolve().parents[1] / "tests" / "fixtures" / "contour_labels"
 

@@ -61,7 +61,7 @@ def contour(store: Store, executor, on_event, *, seeds: str, job: Path | None, w
     doc: dict[str, Any] = {"seeds": seeds, "synthetic": None, "real": {}}
     if real:
         doc["labelled"] = {}
-    for nid, o in done.items():
+    for o in done.values():
         if o.node.task == "eval_contour" and o.outputs:
             doc["synthetic"] = _read_json(store, o, "metrics.json")
         elif o.node.task == "score_contour_removal" and o.outputs:
@@ -161,9 +161,9 @@ def write_sheet(store: Store, done: dict, path: Path, thumb: int = 128, per_clip
 
     import numpy as np
 
+    from store.outfiles import copy_file
     from tasks.common.frames import on_white, read_frame, read_index
     from tasks.common.raster import write_png
-    from store.outfiles import copy_file
 
     clips: dict[str, dict[str, Any]] = {}
     for o in done.values():

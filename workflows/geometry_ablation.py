@@ -9,8 +9,8 @@ from __future__ import annotations
 from spinup.errors import JobError
 from spinup.graph import Graph
 from spinup.job import Job
-from workflows.drawing_spinup import Options, geometry, image_chain
 from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
+from workflows.drawing_spinup import Options, geometry, image_chain
 from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
 
 VARIANTS = {"no-cut-no-thin": (False, False), "only-cut": (True, False), "cut-and-thin": (True, True)}

@@ -11,8 +11,8 @@ from pydantic import Field
 
 from spinup.graph import Graph
 from spinup.job import Job
-from workflows.contour_training import HeldoutOptions, Seeds, parse_seeds, synth_chunks
 from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
+from workflows.contour_training import HeldoutOptions, Seeds, parse_seeds, synth_chunks
 from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
 
 

@@ -18,8 +18,8 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from spinup.graph import Graph, Source
 from spinup.job import Job
-from workflows.contour_training import Seeds, parse_seeds, synth_chunks
 from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
+from workflows.contour_training import Seeds, parse_seeds, synth_chunks
 from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
 
 CHARACTERS = Path(__file__).resolve().parents[1] / "examples" / "characters"

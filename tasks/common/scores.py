@@ -7,7 +7,8 @@ the evaluation tasks, so a training log and `spinup eval` report the same number
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Iterable
+from collections.abc import Iterable
+from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     import numpy as np

@@ -8,8 +8,9 @@ what was seen, what was expected.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from spinup.errors import InputError
 

@@ -15,6 +15,7 @@ import json
 import sys
 import time
 from pathlib import Path
+
 from tasks.common.scores import confusion, summarise
 from tasks.synth.samples import read_sample, synth_samples
 

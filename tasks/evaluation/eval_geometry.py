@@ -42,10 +42,18 @@ def score_sample(sample: Path, work: Path, theta2: float = 6.0) -> dict:
 
     import cv2
 
+    from tasks.common.mesh_io import read_ply
+    from tasks.evaluation.geometry_metrics import (
+        chamfer,
+        front_silhouette,
+        iou,
+        thickness_error,
+        thickness_map,
+        thin_parts,
+        topology,
+    )
     from tasks.shape.coarse_shape import CoarseShapeParams, coarse_shape
     from tasks.shape.cut import CutParams, cut
-    from tasks.evaluation.geometry_metrics import chamfer, front_silhouette, iou, thickness_error, thickness_map, thin_parts, topology
-    from tasks.common.mesh_io import read_ply
     from tasks.shape.thin import ThinParams, thin
 
     prep, inp = work / "prepared", work / "inpainted"
@@ -82,11 +90,11 @@ def score_sample(sample: Path, work: Path, theta2: float = 6.0) -> dict:
       libraries=("numpy", "scipy", "scikit-image", "opencv-contrib-python-headless", "libigl", "pymeshlab"))
 def eval_geometry(ctx: TaskContext, params: EvalGeometryParams, data: Path) -> None:
     """Write per-seed and mean geometry metrics over every synthetic character in `data`."""
+    import shutil
+
     import numpy as np
 
     from tasks.synth.samples import synth_samples
-
-    import shutil
 
     rows = {}
     for sample in ctx.progress(synth_samples(data), label="characters"):

@@ -50,7 +50,14 @@ def score_view(view: Path, frames: Path, stylized: Path, tol: float) -> tuple[di
     from tasks.common.frames import on_white, read_frame
     from tasks.common.raster import read_mask
     from tasks.evaluation.novel_scores import (
-        STROKE_WINDOW, fit_similarity, iou, stroke_f1, stroke_pixels, view_scores, warp)
+        STROKE_WINDOW,
+        fit_similarity,
+        iou,
+        stroke_f1,
+        stroke_pixels,
+        view_scores,
+        warp,
+    )
     from tasks.evaluation.style_scores import dark_edges
 
     target = _read_rgb(view / "drawing.png")

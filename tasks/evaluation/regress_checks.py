@@ -175,7 +175,6 @@ def check_pose(ctx: TaskContext, params: CheckParams, mesh: Path, rig: Path, ret
 
     from tasks.common.mesh_io import read_ply
     from tasks.evaluation.rig_metrics import head_roll_deg, pose_scores
-    from tasks.motion.quaternions import quat_to_matrix
     from tasks.motion.skinning import Skin, bone_transforms
 
     verts, faces, _ = read_ply(Path(mesh) / "mesh.ply", "mesh/mesh.ply")

@@ -67,7 +67,7 @@ def limb_vertices(verts: np.ndarray, bones: list[dict], mask: np.ndarray) -> dic
     dt = ndi.distance_transform_edt(mask)
     r, c = vertex_pixels(verts, mask.shape[0])
     thin = {}
-    for ch, (a, b) in DISTAL.items():
+    for ch, (a, _b) in DISTAL.items():
         seg = [bb for bb in bones if bb["name"] == a][0]
         n = 32
         t = np.linspace(0, 1, n)[:, None]

@@ -160,7 +160,7 @@ def _table(doc: dict) -> np.ndarray:
     rows = [(n, m, {**ch["style"][m], **_motion_mean(ch["motion"], m)}) for n, ch in doc["characters"].items()
             for m in METHODS]
     rows += [("mean", m, doc["mean"][m]) for m in METHODS]
-    for k, (n, m, vals) in enumerate(rows):
+    for n, m, vals in rows:
         lines.append(line((n if m == METHODS[0] else "", m) + tuple(fmt(vals.get(key), key) for key, _ in COLUMNS),
                           shade=n == "mean"))
     return np.concatenate(lines, 0)

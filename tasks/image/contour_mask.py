@@ -10,9 +10,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from spinup.task import Field, Params, TaskContext, task
+from tasks.common.raster import read_prepared, write_png
 from tasks.image.contour_mask_baseline import contour_overlay
 from tasks.image.ffc_resnet import FORMAT
-from tasks.common.raster import read_prepared, write_png
 
 if TYPE_CHECKING:
     import numpy as np
@@ -30,8 +30,8 @@ def load_model(path: Path):  # -> torch.nn.Module
     """Build the FFC-ResNet stored in a weights file, fused and channels-last for CPU inference."""
     import torch
 
-    from tasks.image.ffc_resnet import build, fuse_for_inference
     from tasks.common.torch_model import load_network
+    from tasks.image.ffc_resnet import build, fuse_for_inference
 
     model, _ = load_network(path, "weights", FORMAT, "spinup FFC contour model", _EXPECTED, build)
     return fuse_for_inference(model).to(memory_format=torch.channels_last)
@@ -42,8 +42,8 @@ def predict(model, rgb: np.ndarray, mask: np.ndarray) -> np.ndarray:
     import numpy as np
     import torch
 
-    from tasks.image.ffc_resnet import to_input
     from tasks.common.torch_model import torch_threads
+    from tasks.image.ffc_resnet import to_input
 
     torch.set_num_threads(torch_threads())
     h, w = mask.shape

@@ -157,7 +157,6 @@ def predict_joints(drawing: np.ndarray, mask: np.ndarray, weights: Path | str, f
 
     Returns (16, 2) float x, y pixels of the drawing and (16,) confidence in [0, 1]."""
     import numpy as np
-
     import torch
 
     from tasks.common.shipped import load_weights

@@ -166,8 +166,8 @@ def prepare_arrays(
 ) -> Prepared:
     """Crop (H, W, 3) `rgb` and (H, W) bool `mask` to a padded square; map or estimate (16, 2) joints
     (estimation by `joints_model`, as PrepareParams.joints_model)."""
-    from tasks.image.keypoint_net import estimate
     from tasks.common.shipped import shipped
+    from tasks.image.keypoint_net import estimate
 
     crop = square_crop(crop_box(mask, joints), margin, resolution)
     drawing = resize_color(cut_square(rgb, crop, 255), resolution)

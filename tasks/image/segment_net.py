@@ -27,8 +27,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from tasks.common.shipped import load_weights, shipped
-from tasks.image.segment_unet import (FORMAT, build, n_parameters, net_size, pad16,  # noqa: F401  (re-exported)
-                                      probability, to_input)
+from tasks.image.segment_unet import FORMAT, build, n_parameters, net_size, pad16, probability, to_input  # noqa: F401  (re-exported)
 
 if TYPE_CHECKING:
     import numpy as np

@@ -127,10 +127,9 @@ def flatten(dark: np.ndarray, sheet: np.ndarray) -> np.ndarray:
 def faint_ink(darkness: np.ndarray, sheet: np.ndarray) -> np.ndarray:
     """Mark the strokes of (H, W) float32 `darkness` (as `flatten` gives) on the (H, W) bool sheet by
     hysteresis relative to the paper's noise; (H, W) bool."""
+    import cv2
     import numpy as np
     from skimage.filters import apply_hysteresis_threshold
-
-    import cv2
 
     vals = darkness[sheet]
     med = float(np.median(vals))

@@ -17,8 +17,8 @@ from typing import TYPE_CHECKING, Any
 from spinup.errors import InputError
 from spinup.task import Field, Params, TaskContext, task
 from tasks.common.scores import confusion, summarise
-from tasks.synth.samples import read_sample, synth_samples
 from tasks.image.ffc_resnet import FORMAT
+from tasks.synth.samples import read_sample, synth_samples
 
 if TYPE_CHECKING:
     import numpy as np
@@ -180,8 +180,8 @@ def train_contour(ctx: TaskContext, params: TrainContourParams, data: Path, init
 
     t_start = time.perf_counter()
     data = Path(data)
-    from tasks.common.training import fit
     from tasks.common.torch_model import torch_threads
+    from tasks.common.training import fit
 
     torch.set_num_threads(torch_threads())
     torch.manual_seed(params.seed)

@@ -260,8 +260,8 @@ def train_keypoints(ctx: TaskContext, params: TrainKeypointsParams, data: Path) 
     import numpy as np
     import torch
 
-    from tasks.common.training import fit
     from tasks.common.torch_model import torch_threads
+    from tasks.common.training import fit
     from tasks.image.keypoint_net import build, n_parameters
 
     t_start = time.perf_counter()

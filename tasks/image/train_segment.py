@@ -215,8 +215,8 @@ def train(params: TrainSegmentParams, samples: list[Path], out: Path, progress=N
     import numpy as np
     import torch
 
-    from tasks.common.training import fit
     from tasks.common.torch_model import torch_threads
+    from tasks.common.training import fit
     from tasks.image.segment_unet import build, n_parameters
 
     t_start = time.perf_counter()

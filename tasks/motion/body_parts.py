@@ -59,11 +59,11 @@ class Parts:
     trunk (None: the chain starts in its own part); kept: whether a trunk was found."""
 
     chains: tuple[str, ...]
-    label: "np.ndarray"
-    full: "np.ndarray"
-    membership: "np.ndarray"
-    radius: "np.ndarray"
-    depth: "np.ndarray"
+    label: np.ndarray
+    full: np.ndarray
+    membership: np.ndarray
+    radius: np.ndarray
+    depth: np.ndarray
     exits: dict
     kept: bool
 

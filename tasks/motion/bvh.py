@@ -68,12 +68,12 @@ class Bvh:
 
     names: tuple[str, ...]
     parents: tuple[int, ...]
-    offsets: "np.ndarray"
+    offsets: np.ndarray
     channels: tuple[tuple[str, ...], ...]
     end_parents: tuple[int, ...]
-    end_offsets: "np.ndarray"
+    end_offsets: np.ndarray
     frame_time: float
-    values: "np.ndarray"
+    values: np.ndarray
 
     @property
     def num_joints(self) -> int:
@@ -96,12 +96,12 @@ class Bvh:
         """Axes of joint j's rotation channels in file order, e.g. 'ZYX' ('' when it has none)."""
         return "".join(c[0] for c in self.channels[j] if c.endswith("rotation"))
 
-    def sliced(self, start: int, end: int) -> "Bvh":
+    def sliced(self, start: int, end: int) -> Bvh:
         """The same skeleton with frames [start, end) only."""
         return Bvh(self.names, self.parents, self.offsets, self.channels, self.end_parents,
                    self.end_offsets, self.frame_time, self.values[start:end])
 
-    def local_rotations(self) -> "np.ndarray":
+    def local_rotations(self) -> np.ndarray:
         """(F, J, 4) local rotation quaternions (w, x, y, z) decoded from the rotation channels."""
         import numpy as np
         from scipy.spatial.transform import Rotation
@@ -126,7 +126,7 @@ class Bvh:
             quats[:, js, 1:] = q[..., :3]
         return quats
 
-    def local_translations(self) -> "np.ndarray":
+    def local_translations(self) -> np.ndarray:
         """(F, J, 3) local translation per joint: OFFSET, with position channels substituted."""
         import numpy as np
 

@@ -36,7 +36,7 @@ def bone_group(name: str) -> str:
     return next(g for g, words in GROUPS if any(w in name for w in words) or g == "spine")
 
 
-def consistency(src_dirs: "np.ndarray", heads: "np.ndarray", tails: "np.ndarray", mapped: "np.ndarray",
+def consistency(src_dirs: np.ndarray, heads: np.ndarray, tails: np.ndarray, mapped: np.ndarray,
                 bones: tuple[str, ...]) -> dict:
     """Angles (degrees) between source directions and posed target bones: mean/max per bone, group, overall.
 

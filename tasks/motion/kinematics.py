@@ -17,7 +17,7 @@ if TYPE_CHECKING:  # pragma: no cover
     import numpy as np
 
 
-def forward_kinematics(parents, rotations, translations) -> tuple["np.ndarray", "np.ndarray"]:
+def forward_kinematics(parents, rotations, translations) -> tuple[np.ndarray, np.ndarray]:
     """World joint positions and rotations from local ones.
 
     parents: (J,) int, parent index per joint, -1 for a root, ``parents[j] < j``.
@@ -54,7 +54,7 @@ def forward_kinematics(parents, rotations, translations) -> tuple["np.ndarray", 
     return pos, wrot
 
 
-def end_site_positions(positions, world_rotations, end_parents, end_offsets) -> "np.ndarray":
+def end_site_positions(positions, world_rotations, end_parents, end_offsets) -> np.ndarray:
     """(F, E, 3) world positions of End Sites from FK output (F, J, 3) / (F, J, 4), (E,), (E, 3)."""
     import numpy as np
 
@@ -63,7 +63,7 @@ def end_site_positions(positions, world_rotations, end_parents, end_offsets) -> 
     return positions[:, ep] + quat_rotate(world_rotations[:, ep], eo[None])
 
 
-def rest_pose(parents, offsets, end_parents=(), end_offsets=None) -> tuple["np.ndarray", "np.ndarray"]:
+def rest_pose(parents, offsets, end_parents=(), end_offsets=None) -> tuple[np.ndarray, np.ndarray]:
     """(J, 3) joint and (E, 3) End Site positions with all rotations zero and translations = offsets."""
     import numpy as np
 

@@ -16,7 +16,7 @@ if TYPE_CHECKING:  # pragma: no cover
     import numpy as np
 
 
-def unit(v: "np.ndarray") -> "np.ndarray":
+def unit(v: np.ndarray) -> np.ndarray:
     """Normalise (..., n) vectors or quaternions along the last axis (zero vectors stay zero)."""
     import numpy as np
 
@@ -24,7 +24,7 @@ def unit(v: "np.ndarray") -> "np.ndarray":
     return v / np.where(n > 0, n, 1.0)
 
 
-def quat_mul(a: "np.ndarray", b: "np.ndarray") -> "np.ndarray":
+def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product of (..., 4) quaternions, broadcasting."""
     import numpy as np
 
@@ -38,12 +38,12 @@ def quat_mul(a: "np.ndarray", b: "np.ndarray") -> "np.ndarray":
     ], axis=-1)
 
 
-def quat_conj(q: "np.ndarray") -> "np.ndarray":
+def quat_conj(q: np.ndarray) -> np.ndarray:
     """Conjugate of (..., 4) quaternions: the inverse rotation of a unit quaternion."""
     return q * [1.0, -1.0, -1.0, -1.0]
 
 
-def quat_rotate(q: "np.ndarray", v: "np.ndarray") -> "np.ndarray":
+def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Rotate (..., 3) vectors v by (..., 4) unit quaternions q, broadcasting."""
     import numpy as np
 
@@ -53,7 +53,7 @@ def quat_rotate(q: "np.ndarray", v: "np.ndarray") -> "np.ndarray":
     return v + w * t + np.cross(u, t)
 
 
-def quat_to_matrix(q: "np.ndarray") -> "np.ndarray":
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     """(..., 4) unit quaternions -> (..., 3, 3) rotation matrices."""
     import numpy as np
 
@@ -65,7 +65,7 @@ def quat_to_matrix(q: "np.ndarray") -> "np.ndarray":
     ], -2)
 
 
-def matrix_to_quat(m: "np.ndarray") -> "np.ndarray":
+def matrix_to_quat(m: np.ndarray) -> np.ndarray:
     """(..., 3, 3) rotation matrices -> (..., 4) unit quaternions with w >= 0 (Shepperd's method).
 
     Each matrix divides by the largest of its four candidate terms, so no case loses precision."""
@@ -87,7 +87,7 @@ def matrix_to_quat(m: "np.ndarray") -> "np.ndarray":
     return unit(np.where(q[..., :1] < 0, -q, q))
 
 
-def quat_between(a: "np.ndarray", b: "np.ndarray") -> "np.ndarray":
+def quat_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Minimal rotations (..., 4) taking directions a (..., 3) to b (..., 3); 180° turns pick a perpendicular axis."""
     import numpy as np
 
@@ -101,7 +101,7 @@ def quat_between(a: "np.ndarray", b: "np.ndarray") -> "np.ndarray":
     return unit(q)
 
 
-def slerp(q0: "np.ndarray", q1: "np.ndarray", w: "np.ndarray") -> "np.ndarray":
+def slerp(q0: np.ndarray, q1: np.ndarray, w: np.ndarray) -> np.ndarray:
     """Spherical interpolation of (..., 4) quaternions with weights w (...,) in [0, 1]."""
     import numpy as np
 
@@ -117,7 +117,7 @@ def slerp(q0: "np.ndarray", q1: "np.ndarray", w: "np.ndarray") -> "np.ndarray":
     return unit(a * q0 + b * q1)
 
 
-def continuous(q: "np.ndarray") -> "np.ndarray":
+def continuous(q: np.ndarray) -> np.ndarray:
     """Flip signs along axis 0 of (F, ..., 4) so consecutive quaternions agree (w >= 0 at frame 0)."""
     import numpy as np
 

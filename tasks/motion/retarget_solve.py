@@ -15,13 +15,23 @@ Quaternions are (w, x, y, z); target units are pixels, source units file units.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Mapping, Sequence
+from typing import TYPE_CHECKING
 
 from spinup.errors import InputError
 from tasks.motion.consistency import consistency
 from tasks.motion.kinematics import end_site_positions, forward_kinematics, rest_pose
-from tasks.motion.quaternions import continuous, matrix_to_quat, quat_between, quat_conj, quat_mul, quat_rotate, slerp, unit
+from tasks.motion.quaternions import (
+    continuous,
+    matrix_to_quat,
+    quat_between,
+    quat_conj,
+    quat_mul,
+    quat_rotate,
+    slerp,
+    unit,
+)
 from tasks.motion.skeleton_map import REQUIRED, map_skeleton, source_ends
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -44,17 +54,17 @@ class Retargeted:
     """
 
     bones: tuple[str, ...]
-    times: "np.ndarray"
-    rotations: "np.ndarray"
-    hips: "np.ndarray"
-    src_dirs: "np.ndarray"
-    mapped: "np.ndarray"
-    heads: "np.ndarray"
-    tails: "np.ndarray"
+    times: np.ndarray
+    rotations: np.ndarray
+    hips: np.ndarray
+    src_dirs: np.ndarray
+    mapped: np.ndarray
+    heads: np.ndarray
+    tails: np.ndarray
     scale: float
     mapping: dict
     table: str
-    axes: "np.ndarray"
+    axes: np.ndarray
     consistency: dict
     fps: float
 
@@ -62,8 +72,8 @@ class Retargeted:
 # ----------------------------------------------------------------------------- source side
 
 
-def align_axes(rest: "np.ndarray", hips: int, head: int, left: int, right: int,
-               up: "np.ndarray | None" = None) -> "np.ndarray":
+def align_axes(rest: np.ndarray, hips: int, head: int, left: int, right: int,
+               up: np.ndarray | None = None) -> np.ndarray:
     """Rotation M (3, 3) taking the source's left to +x, up to +y, facing to +z.
 
     rest: (J, 3) rest joint positions; hips / head / left / right: joint indices (left / right: the
@@ -86,7 +96,7 @@ def align_axes(rest: "np.ndarray", hips: int, head: int, left: int, right: int,
     return np.stack([lr, up, np.cross(lr, up)])
 
 
-def standing_rest(rest: "np.ndarray", ix: Mapping[str, int]) -> bool:
+def standing_rest(rest: np.ndarray, ix: Mapping[str, int]) -> bool:
     """Whether the (J, 3) rest pose stands: left and right apart across its up axis, both legs within 45° of down.
 
     A rest that does not (a Rokoko Studio export lies along +X) says nothing about how the joints
@@ -140,7 +150,7 @@ def resample(motion: Mapping, fps: float, start_s: float = 0.0, end_s: float | N
     return times, r, t
 
 
-def _source_pose(motion: Mapping, rot: "np.ndarray", trans: "np.ndarray", M: "np.ndarray"):
+def _source_pose(motion: Mapping, rot: np.ndarray, trans: np.ndarray, M: np.ndarray):
     """Aligned world points (F, J+E, 3) (joints then End Sites) and joint rotations (F, J, 4) for local poses."""
     import numpy as np
 
@@ -174,7 +184,7 @@ def rig_arrays(rig: Mapping):
     return names, np.array(parents), heads, tails
 
 
-def pose_target(rig: Mapping, D: "np.ndarray", hips: "np.ndarray") -> tuple["np.ndarray", "np.ndarray"]:
+def pose_target(rig: Mapping, D: np.ndarray, hips: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Posed heads and tails (F, B, 3) of the rig for world delta rotations D (F, B, 4) and root heads hips (F, 3).
 
     A bone's head is its parent's posed transform applied to its rest head
@@ -242,7 +252,7 @@ def _bone_rotations(pts, wq, rest_pts, t0dir, heads_j, ends, parents, leaf):
     return continuous(D), dirs
 
 
-def leaf_bones(bones: tuple[str, ...], index: Mapping[str, int], parents: "Sequence[int]") -> "np.ndarray":
+def leaf_bones(bones: tuple[str, ...], index: Mapping[str, int], parents: Sequence[int]) -> np.ndarray:
     """(B,) bool: the chain ends (Head, Hand, Foot, ToeBase) with a mapped joint and no mapped joint below them.
 
     Only these end at a point whose direction the file chose freely (an End Site, a HeadTop or
@@ -286,7 +296,7 @@ def _ground_points(index: Mapping[str, int], ends: Mapping[str, int]) -> list[in
     return pts or [ends[b] for b in ("LeftLeg", "RightLeg") if ends.get(b, -1) >= 0]
 
 
-def _clip_ground(motion: Mapping, M: "np.ndarray", gp: list[int], start_s: float, end_s: float) -> float:
+def _clip_ground(motion: Mapping, M: np.ndarray, gp: list[int], start_s: float, end_s: float) -> float:
     """Lowest aligned foot point over the source frames in [start_s, end_s] (native rate, so fps-independent)."""
     import numpy as np
 
@@ -299,8 +309,8 @@ def _clip_ground(motion: Mapping, M: "np.ndarray", gp: list[int], start_s: float
     return float(pts[:, gp, 1].min())
 
 
-def _place(rig: Mapping, D: "np.ndarray", src_hips: "np.ndarray", src_low: "np.ndarray", src_ground: float,
-           scale: float) -> tuple["np.ndarray", "np.ndarray", "np.ndarray"]:
+def _place(rig: Mapping, D: np.ndarray, src_hips: np.ndarray, src_low: np.ndarray, src_ground: float,
+           scale: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Root heads (F, 3) and posed heads / tails (F, B, 3): scaled horizontal travel, feet on the ground.
 
     src_hips: (F, 3) aligned source hips; src_low: (F,) lowest aligned source foot height per frame.
@@ -320,8 +330,8 @@ def _place(rig: Mapping, D: "np.ndarray", src_hips: "np.ndarray", src_low: "np.n
     return hips, heads, tails
 
 
-def face_camera(motion: Mapping, rot: "np.ndarray", trans: "np.ndarray", M: "np.ndarray", ix: Mapping[str, int]
-                ) -> "np.ndarray":
+def face_camera(motion: Mapping, rot: np.ndarray, trans: np.ndarray, M: np.ndarray, ix: Mapping[str, int]
+                ) -> np.ndarray:
     """The turn (3, 3) about +y after which the aligned source faces +z in its first posed frame."""
     import numpy as np
 

@@ -275,9 +275,9 @@ def rig(ctx: TaskContext, params: RigParams, prepared: Path, mesh: Path) -> None
     import numpy as np
 
     from tasks.blender import bpy_scene
-    from tasks.common.mesh_raster import depth_maps
     from tasks.common.joints import JOINT_NAMES, joints_array, read_joints
     from tasks.common.mesh_io import read_ply
+    from tasks.common.mesh_raster import depth_maps
     from tasks.common.npz import write_npz
     from tasks.common.raster import read_prepared, write_png
 
@@ -332,7 +332,6 @@ def weight_preview(verts, faces, side: int, bones: list[dict], idx: np.ndarray, 
     import numpy as np
 
     from tasks.common.mesh_io import world_to_pixel
-
     from tasks.common.mesh_raster import shade
 
     hue = (np.arange(len(bones)) * 37 % 180).astype(np.uint8)

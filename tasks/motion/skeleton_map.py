@@ -12,9 +12,10 @@ mapping file (TOML/JSON/YAML, ``load_mapping``).
 from __future__ import annotations
 
 import re
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Mapping, Sequence
+from typing import TYPE_CHECKING
 
 from spinup.errors import InputError, shown
 
@@ -275,7 +276,7 @@ def _preferred_child(names: Sequence[str], children: list[int]) -> int:
 
 
 def source_ends(names: Sequence[str], parents: Sequence[int], end_parents: Sequence[int],
-                rest: "np.ndarray", rest_ends: "np.ndarray", index: Mapping[str, int]) -> dict[str, int]:
+                rest: np.ndarray, rest_ends: np.ndarray, index: Mapping[str, int]) -> dict[str, int]:
     """End point of each mapped bone's source direction: index into [joints; End Sites], -1 = none.
 
     rest: (J, 3) rest joint positions; rest_ends: (E, 3) rest End Site positions. -1 means the

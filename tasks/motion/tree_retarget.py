@@ -21,7 +21,8 @@ Several bones may share one source segment (six arms from two): they move in par
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Mapping
+from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
 from spinup.errors import InputError
 from tasks.motion.consistency import consistency
@@ -41,7 +42,7 @@ SPINE_WORDS = ("root", "hip", "torso", "neck")
 # ----------------------------------------------------------------------------- source axes from the posed skeleton
 
 
-def posed_axes(pts: "np.ndarray", hips: int, head: int, lefts: list[int], rights: list[int]) -> "np.ndarray":
+def posed_axes(pts: np.ndarray, hips: int, head: int, lefts: list[int], rights: list[int]) -> np.ndarray:
     """Rotation M (3, 3): the source's up to +y, its left to +x, its facing to +z, from posed points.
 
     pts: (J, 3) posed world points of one frame. Up is the signed coordinate axis nearest the
@@ -64,7 +65,7 @@ def posed_axes(pts: "np.ndarray", hips: int, head: int, lefts: list[int], rights
     return np.stack([lr, up, np.cross(lr, up)])
 
 
-def _turn_y(forward: "np.ndarray", goal: "np.ndarray") -> "np.ndarray":
+def _turn_y(forward: np.ndarray, goal: np.ndarray) -> np.ndarray:
     """(3, 3) turn about +y taking the horizontal part of `forward` to the horizontal unit `goal`."""
     import numpy as np
 
@@ -74,7 +75,7 @@ def _turn_y(forward: "np.ndarray", goal: "np.ndarray") -> "np.ndarray":
     return np.array([[np.cos(t), 0.0, np.sin(t)], [0.0, 1.0, 0.0], [-np.sin(t), 0.0, np.cos(t)]])
 
 
-def _pose(motion: Mapping, rot: "np.ndarray", trans: "np.ndarray", R: "np.ndarray"):
+def _pose(motion: Mapping, rot: np.ndarray, trans: np.ndarray, R: np.ndarray):
     """World points (F, J+E, 3) (joints then End Sites) and joint world rotations (F, J, 4), turned by R."""
     pos, wrot = forward_kinematics(motion["parents"], rot, trans)
     ends = end_site_positions(pos, wrot, motion["end_parents"], motion["end_offsets"])
@@ -226,7 +227,7 @@ def _leg_ratio(offset: dict | None, bones: tuple[str, ...], t0: np.ndarray, reso
     return t / s if s > 0 and t > 0 else None
 
 
-def retarget_tree(motion: Mapping, rig: Mapping, config: "RetargetConfig | None" = None, fps: float = 30.0,
+def retarget_tree(motion: Mapping, rig: Mapping, config: RetargetConfig | None = None, fps: float = 30.0,
                   start_s: float = 0.0, end_s: float | None = None, facing: str = "first_frame") -> Retargeted:
     """Retarget motion.npz arrays onto a tree rig.json dict; config: an AnimatedDrawings retarget config.
 

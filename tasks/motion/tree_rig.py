@@ -17,8 +17,8 @@ if TYPE_CHECKING:  # pragma: no cover
 MIN_BONE = 1.0  # pixels; Blender drops shorter bones
 
 
-def tree_layout(names: tuple[str, ...], parents: dict[str, str | None], j3: dict[str, "np.ndarray"],
-                covered: "np.ndarray") -> list[dict]:
+def tree_layout(names: tuple[str, ...], parents: dict[str, str | None], j3: dict[str, np.ndarray],
+                covered: np.ndarray) -> list[dict]:
     """[{name, parent, head, tail}] for lifted joints {name: (3,)} of a joint tree (names parent-first)."""
     import numpy as np
 

@@ -11,8 +11,15 @@ from pathlib import Path
 
 from spinup.task import TaskContext, task
 from tasks.common.frames import on_white
-from tasks.render.render import (ImageParams, build_scene, depth_scale, load_character, raster_frames, rest_attribute,
-                                 to_frame)
+from tasks.render.render import (
+    ImageParams,
+    build_scene,
+    depth_scale,
+    load_character,
+    raster_frames,
+    rest_attribute,
+    to_frame,
+)
 
 
 def rest_render(params: ImageParams, mesh: Path, rig: Path) -> tuple:

@@ -12,8 +12,9 @@ clip; tasks.render.keyframe renders the rest pose with the same code.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, Iterator
+from typing import TYPE_CHECKING, Any
 
 from spinup.errors import InputError
 from spinup.task import Field, Params, TaskContext, task

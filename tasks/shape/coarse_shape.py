@@ -19,9 +19,10 @@ drawing are front-only, while the colours of its large regions (hair, shirt, tro
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable, Literal
+from typing import TYPE_CHECKING, Literal
 
 from spinup.errors import InputError
 from spinup.task import Field, Params, TaskContext, task

@@ -68,9 +68,8 @@ def visibility(verts: np.ndarray, faces: np.ndarray, side: int, tolerance: float
     """Which of (N, 3) vertices the front and the back camera see; two (N,) bool arrays."""
     import numpy as np
 
-    from tasks.common.mesh_raster import depth_maps
     from tasks.common.mesh_io import world_to_pixel
-    from tasks.common.mesh_raster import vertex_normals
+    from tasks.common.mesh_raster import depth_maps, vertex_normals
 
     zf, zb = depth_maps(verts, faces, side)
     px = np.clip(np.rint(world_to_pixel(verts, side)).astype(np.int64), 0, side - 1)
@@ -200,7 +199,6 @@ def colorize(ctx: TaskContext, params: ColorizeParams, prepared: Path, inpainted
     import numpy as np
 
     from tasks.common.mesh_io import read_ply, write_glb, write_ply
-
     from tasks.common.mesh_raster import vertex_normals
 
     drawing, mask = read_prepared(prepared)

@@ -114,8 +114,8 @@ def preview(verts: np.ndarray, faces: np.ndarray, side: int) -> np.ndarray:
       libraries=("numpy", "scipy", "scikit-image", "pymeshlab", "libigl"))
 def cut(ctx: TaskContext, params: CutParams, prepared: Path, shape: Path) -> None:
     """Write the (cut) surface of the coarse shape as mesh.ply and a front/side preview into ctx.out."""
-    from tasks.shape.inflation import load_grid
     from tasks.common.mesh_io import write_ply
+    from tasks.shape.inflation import load_grid
 
     _, mask = read_prepared(prepared)
     grid = load_grid(Path(shape) / "sdf.npz")

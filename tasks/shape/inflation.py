@@ -63,7 +63,7 @@ def load_grid(path) -> Grid:
         with np.load(path) as z:
             f, origin, spacing, side = z["f"], z["origin"], float(z["spacing"]), int(z["side"])
     except (OSError, KeyError, ValueError) as e:
-        raise InputError(f"shape: cannot read {path} as an sdf.npz ({e}); expected arrays f, origin, spacing, side")
+        raise InputError(f"shape: cannot read {path} as an sdf.npz ({e}); expected arrays f, origin, spacing, side") from e
     if f.ndim != 3 or min(f.shape) < 2 or spacing <= 0 or origin.shape != (3,):
         raise InputError(f"shape: {path} holds a {f.shape} grid with spacing {spacing}; expected a 3D grid")
     return Grid(f.astype(np.float32), tuple(float(o) for o in origin), spacing, side)

@@ -165,8 +165,8 @@ def thin_mesh(verts: np.ndarray, faces: np.ndarray, mask: np.ndarray, params: Th
     import numpy as np
     from scipy import ndimage as ndi
 
-    from tasks.common.mesh_raster import depth_maps
     from tasks.common.mesh_io import world_to_pixel
+    from tasks.common.mesh_raster import depth_maps
 
     side = mask.shape[0]
     k = side / REFERENCE_SIDE
@@ -229,8 +229,8 @@ def handles_image(maps: HandleMaps, mask: np.ndarray) -> np.ndarray:
       libraries=("numpy", "scipy", "scikit-image", "opencv-contrib-python-headless", "libigl"))
 def thin(ctx: TaskContext, params: ThinParams, prepared: Path, mesh: Path) -> None:
     """Write the thinned mesh.ply, the handle map and a front/side preview into ctx.out."""
-    from tasks.shape.cut import preview
     from tasks.common.mesh_io import read_ply, write_ply
+    from tasks.shape.cut import preview
 
     _, mask = read_prepared(prepared)
     verts, faces, _ = read_ply(Path(mesh) / "mesh.ply", "mesh/mesh.ply")

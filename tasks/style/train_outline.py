@@ -87,8 +87,15 @@ def train_outline(ctx: TaskContext, params: TrainOutlineParams, keyframe: Path, 
     import numpy as np
 
     from tasks.common.raster import read_prepared
-    from tasks.style.style_training import (infer, load_weights, outline_input, overlay_edges, texture_input,
-                                            to_signed, to_uint8)
+    from tasks.style.style_training import (
+        infer,
+        load_weights,
+        outline_input,
+        overlay_edges,
+        texture_input,
+        to_signed,
+        to_uint8,
+    )
 
     frame = read_keyframe(keyframe)
     drawing, dmask = read_prepared(prepared)

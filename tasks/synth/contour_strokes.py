@@ -43,7 +43,7 @@ def contour_lines(depth: np.ndarray, normal: np.ndarray, part: np.ndarray, silho
         # so that a small smooth blend between parts still reads as a crease.
         sl = [slice(None)] * 2
 
-        def take(lo, hi):
+        def take(lo, hi, sl=sl, axis=axis):
             s = list(sl)
             s[axis] = slice(lo, R + hi if hi <= 0 else hi)
             return tuple(s)

@@ -57,8 +57,8 @@ def render_timing(out: Path, char: Path, frames: int, margin: float) -> dict:
     """Render `frames` frames of the dab motion on one character; seconds per frame and set-up."""
     from spinup.task import TaskContext
     from tasks.motion.read_motion import ReadMotionParams, read_motion
-    from tasks.render.render import RenderParams, render
     from tasks.motion.retarget import RetargetParams, retarget
+    from tasks.render.render import RenderParams, render
 
     mo, anim, fr = out / "motion", out / "anim", out / f"frames-{margin}"
     for d in (mo, anim, fr):
@@ -85,13 +85,12 @@ def render_timing(out: Path, char: Path, frames: int, margin: float) -> dict:
 def edge_scores(out: Path, char: Path) -> dict:
     """F1 of both edge maps at the rest keyframe against the drawn contour lines."""
     import cv2
+    from skimage.morphology import skeletonize
 
     from spinup.task import TaskContext
     from tasks.common.frames import read_frame
     from tasks.render.keyframe import keyframe
     from tasks.render.render import ImageParams
-
-    from skimage.morphology import skeletonize
 
     band = cv2.imread(str(char / "contour_mask" / "contour_mask.png"), cv2.IMREAD_GRAYSCALE) > 127
     centre = skeletonize(band)  # the edge maps are one pixel wide, the ink is not
@@ -152,9 +151,9 @@ def table(res: dict) -> str:
         lines.append(f"render {t['size']}²: {t['s_per_frame']:.3f} s/frame over {t['frames']} frames "
                      f"(+{t['setup_s']:.1f} s set-up); retarget {t['retarget_s']:.1f} s")
     mean = statistics.mean
-    lines.append("mean edge F1: canny %.3f, sobel %.3f" % (
-        mean(r["edges"]["depth_canny"]["f1"] for r in res["characters"].values()),
-        mean(r["edges"]["pos_sobel"]["f1"] for r in res["characters"].values())))
+    canny = mean(r["edges"]["depth_canny"]["f1"] for r in res["characters"].values())
+    sobel = mean(r["edges"]["pos_sobel"]["f1"] for r in res["characters"].values())
+    lines.append(f"mean edge F1: canny {canny:.3f}, sobel {sobel:.3f}")
     return "\n".join(lines)
 
 

@@ -381,9 +381,9 @@ def bench_contour(repeats: int) -> dict:
     sys.path.insert(0, str(REPO))
     import torch
 
+    from tasks.common.raster import read_mask, read_rgba
     from tasks.image.contour_mask import load_model, predict
     from tasks.image.prepare import prepare_arrays
-    from tasks.common.raster import read_mask, read_rgba
     from workflows.drawing_spinup import SHIPPED_WEIGHTS
 
     rgb, _ = read_rgba(EXAMPLES / "characters" / "char1" / "texture.png", "drawing")

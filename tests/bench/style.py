@@ -80,8 +80,8 @@ def run_config(name: str, tex_params, out_params, pair: dict, rotated: dict, wor
 
     from tasks.common.frames import read_frame
     from tasks.common.raster import read_prepared, read_rgba
-    from tasks.style.style_training import load_weights, split_holdout
     from tasks.common.scores import masked_scores
+    from tasks.style.style_training import load_weights, split_holdout
     from tasks.style.stylize import stylize_frames
     from tasks.style.train_outline import train_outline
     from tasks.style.train_texture import train_texture

@@ -58,6 +58,7 @@ def refused(fn, match: str):
 
 def bench(repeats: int) -> dict:
     from hostile import png_bytes
+
     from tasks.common.raster import read_rgba
     from tasks.motion.bvh import parse_bvh
     from tasks.motion.read_motion import motion_arrays
@@ -69,7 +70,8 @@ def bench(repeats: int) -> dict:
     for path in sorted((REPO / "examples" / "motions").glob("*.bvh")):
         bvh = parse_bvh(path.read_bytes())
         motion = motion_arrays(bvh, 0, bvh.num_frames)
-        ts = timed(lambda: retarget(motion, rig, fps=1.0 / bvh.frame_time, facing="rest"), repeats)
+        ts = timed(lambda motion=motion, bvh=bvh: retarget(motion, rig, fps=1.0 / bvh.frame_time, facing="rest"),
+                   repeats)
         rows[f"retarget {path.stem} ({bvh.num_frames} frames)"] = {"s": ts, "goal_s": 1.0}
     with tempfile.TemporaryDirectory(prefix="spinup-bench-timing-") as tmp:
         png = Path(tmp) / "bomb.png"

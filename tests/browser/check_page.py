@@ -13,7 +13,6 @@ import shutil
 import sys
 from pathlib import Path
 
-
 # Headless, no GPU, nothing the browser does on its own that could leave the machine; WebGL (the report's
 # 3D viewer) through SwiftShader, Chromium's CPU rasteriser, since --disable-gpu leaves no other.
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",

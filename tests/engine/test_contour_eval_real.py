@@ -6,7 +6,6 @@ import json
 from pathlib import Path
 
 import cv2
-
 from conftest import spinup
 
 ROOT = Path(__file__).resolve().parents[2]

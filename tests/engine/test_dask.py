@@ -7,7 +7,6 @@ import shutil
 from pathlib import Path
 
 import pytest
-
 from conftest import TextJob, spinup, statuses
 
 pytest.importorskip("distributed")

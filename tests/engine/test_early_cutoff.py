@@ -10,12 +10,12 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
 import pytest
-
 from conftest import ROOT, spinup, statuses, tiny_job
+
 from spinup.task import get_task, register_catalog, task_fingerprint
 from tasks import STAGES
 

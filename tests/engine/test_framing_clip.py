@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import EXAMPLES, spinup
+
 from tests.bench.framing import border_counts, touches_border
 
 JOB = ('preset = "tiny"\n[params.retarget]\nfps = 4.0\nend_s = 2.0\n[params.render]\nmax_frames = 9\n{extra}'

@@ -8,7 +8,6 @@ import shutil
 from pathlib import Path
 
 import pytest
-
 from conftest import EXAMPLES, spinup, statuses
 
 FIGURES = {"fig_teaser": "teaser", "fig_line_kinds": "line_kinds", "fig_contour_removal": "contour_removal",
@@ -60,7 +59,7 @@ def built(tmp_path_factory) -> Path:
 def test_every_figure_has_a_png_and_a_caption(built: Path):
     index = built / "out" / "paper" / "paper_index"
     page = (index / "index.html").read_text()
-    for task, name in FIGURES.items():
+    for name in FIGURES.values():
         assert (index / f"{name}.png").stat().st_size > 1000, name
         cap = (index / f"{name}.md").read_text()
         assert cap.startswith(("**Mirrors:** the paper's `fig:", "**Mirrors:** the paper's §")), name

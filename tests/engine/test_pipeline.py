@@ -7,8 +7,8 @@ import shutil
 from pathlib import Path
 
 import pytest
-
 from conftest import EXAMPLES, assert_consistent, spinup, statuses, tiny_job
+
 from tasks.common.frames import read_frame
 from tasks.common.raster import read_prepared, read_rgba
 

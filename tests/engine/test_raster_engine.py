@@ -9,7 +9,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import EXAMPLES, spinup
 
 JOB = ('preset = "tiny"\n[params.retarget]\nfps = 4.0\nend_s = 2.0\n[params.render]\nmax_frames = 6\n'

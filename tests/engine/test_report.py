@@ -8,9 +8,7 @@ import shutil
 from pathlib import Path
 
 import pytest
-
 from conftest import EXAMPLES, spinup, tiny_job
-
 
 MOTIONS = ("dab", "jumping_jacks")  # an "_" in a name, which exported paths keep as written
 

@@ -15,7 +15,6 @@ import shutil
 from pathlib import Path
 
 import pytest
-
 from conftest import spinup, statuses, tiny_job
 
 TRAINED = ("train_texture", "train_outline")

@@ -150,7 +150,7 @@ def table(rows: dict) -> str:
     for name, r in rows.items():
         a, b = r["plain"], r["parts"]
 
-        def pair(f, key, m=None):
+        def pair(f, key, m=None, a=a, b=b):
             va = a[m][key] if m else a[key]
             vb = b[m][key] if m else b[key]
             return f"{f(va)} → **{f(vb)}**"

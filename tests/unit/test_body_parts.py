@@ -6,7 +6,7 @@ biharmonic fallback of bone heat; the clip is jumping_jacks retargeted by tasks.
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -15,14 +15,21 @@ import pytest
 from tasks.common.joints import JOINT_NAMES
 from tasks.evaluation.rig_metrics import pose_scores, rig_scores
 from tasks.motion.body_parts import split_parts
-from tasks.motion.rig import (RigParams, biharmonic_weights, bone_layout, exit_joints, lift_joints, limit_influences,
-                             rigid_bones)
+from tasks.motion.rig import (
+    RigParams,
+    biharmonic_weights,
+    bone_layout,
+    exit_joints,
+    lift_joints,
+    limit_influences,
+    rigid_bones,
+)
 from tasks.synth.stick_bodies import draw_body
 
 MOTIONS = Path(__file__).resolve().parents[2] / "examples" / "motions"
 
 
-@lru_cache(maxsize=None)
+@cache
 def built(kind: str, parts: bool = True):
     """(verts, faces, bones, index, weight, mask, joints, split) of one synthetic character, rigged."""
     from tasks.common.mesh_raster import depth_maps

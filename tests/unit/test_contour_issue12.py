@@ -129,8 +129,8 @@ def test_real_scores_by_hand() -> None:
 def test_fine_tuning_starts_from_init(tmp_path: Path) -> None:
     import torch
 
-    from tests.unit.test_contour_model import TINY, write_standin
     from tasks.image.train_contour import TrainContourParams, train_contour
+    from tests.unit.test_contour_model import TINY, write_standin
 
     data = write_standin(tmp_path / "data", [0, 1, 2, 3])
     p = TrainContourParams(steps=1, batch=1, crop=64, val_seeds=1, eval_every=1, bf16=False, lr=1e-9, **TINY)

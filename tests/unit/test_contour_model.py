@@ -17,8 +17,8 @@ import torch
 
 from spinup.errors import InputError
 from spinup.task import TaskContext
-from tasks.image.contour_mask import ContourMaskParams, contour_mask, load_model, predict
 from tasks.common.scores import mask_scores, summarise
+from tasks.image.contour_mask import ContourMaskParams, contour_mask, load_model, predict
 from tasks.image.ffc_resnet import FORMAT, build
 from tasks.image.train_contour import TrainContourParams, train_contour
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from spinup.task import TaskContext
-from tasks.evaluation.eval_prepare import EvalPrepareParams, JOINT_METHODS, SEG_METHODS, score_prepare, summarise
+from tasks.evaluation.eval_prepare import JOINT_METHODS, SEG_METHODS, EvalPrepareParams, score_prepare, summarise
 from tasks.evaluation.prepare_scores import paper_ring_share, ring
 from tasks.synth.synth_photos import SynthPhotosParams, synth_photos
 

@@ -140,9 +140,9 @@ def _image(draw) -> bytes:
 @given(st.one_of(st.composite(lambda draw: _image(draw))(), st.binary(max_size=100).map(lambda b: b"\x89PNG\r\n\x1a\n" + b),
                  st.binary(max_size=100).map(lambda b: b"\xff\xd8\xff" + b), st.binary(max_size=60)))
 def test_fuzz_image_inputs(tmp_path, data: bytes):
-    from tasks.common.raster import read_mask, read_rgba
-
     import os
+
+    from tasks.common.raster import read_mask, read_rgba
 
     p = tmp_path / "d.png"
     p.write_bytes(data)
@@ -231,6 +231,7 @@ def built_store(tmp_path_factory):
     import time
 
     from conftest import InlineExecutor, TextJob
+
     from spinup import runs
     from store import Store
 
@@ -263,6 +264,7 @@ def test_fuzz_store_files(built_store, tmp_path_factory, data):
     import shutil
 
     from conftest import InlineExecutor
+
     from spinup import runs
     from store import Store, maintenance
 

@@ -11,14 +11,14 @@ import pytest
 
 from spinup.errors import InputError
 from spinup.task import TaskContext
-from tasks.shape.coarse_shape import CoarseShapeParams, coarse_shape, suppress_details
-from tasks.shape.colorize import ColorizeParams, colorize, vertex_colors
-from tasks.shape.cut import CutParams, cut, cut_field, extract_surface
-from tasks.evaluation.geometry_metrics import chamfer, front_silhouette, iou, thickness_map, topology
-from tasks.shape.inflation import half_depth, inflate_grid
 from tasks.common.mesh_io import read_glb, read_ply, write_glb, write_ply
 from tasks.common.mesh_raster import front_screen, rasterize
 from tasks.common.raster import write_png
+from tasks.evaluation.geometry_metrics import chamfer, front_silhouette, iou, thickness_map, topology
+from tasks.shape.coarse_shape import CoarseShapeParams, coarse_shape, suppress_details
+from tasks.shape.colorize import ColorizeParams, colorize, vertex_colors
+from tasks.shape.cut import CutParams, cut, cut_field, extract_surface
+from tasks.shape.inflation import half_depth, inflate_grid
 from tasks.shape.thin import ThinParams, thin, thin_mesh
 
 BODY, LIMB, HEAD = (230, 150, 50), (40, 120, 220), (250, 220, 190)

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from hostile import png_bytes
+
 from spinup.errors import InputError
 
 

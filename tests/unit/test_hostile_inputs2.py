@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from spinup.errors import InputError, JobError, SpinupError
+from spinup.errors import InputError, JobError
 
 BVH_HEAD = """HIERARCHY
 ROOT Hips
@@ -189,9 +189,9 @@ def test_a_clip_of_too_many_output_frames_is_refused_before_allocating():
 def test_a_40000_by_1_drawing_without_a_mask_is_an_input_error(tmp_path: Path):
     import numpy as np
 
+    from spinup.task import TaskContext
     from tasks.common.raster import write_png
     from tasks.image.prepare import PrepareParams, prepare
-    from spinup.task import TaskContext
 
     img = np.full((1, 40000, 3), 255, np.uint8)
     img[0, 100:200] = 0

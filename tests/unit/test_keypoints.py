@@ -212,8 +212,8 @@ def test_shipped_weights() -> None:
 
 def test_predict_on_a_bundled_character() -> None:
     from tasks.common.raster import read_mask, read_rgba
-    from tasks.image.keypoint_net import predict_joints
     from tasks.common.shipped import shipped
+    from tasks.image.keypoint_net import predict_joints
 
     SHIPPED = shipped("keypoints.pt")
     from tasks.image.prepare import prepare_arrays
@@ -258,8 +258,8 @@ def test_low_confidence_ring() -> None:
 
 @pytest.mark.parametrize("method", ["auto", "net"])
 def test_estimate_survives_odd_masks(method: str) -> None:
-    from tasks.image.keypoint_net import estimate
     from tasks.common.shipped import shipped
+    from tasks.image.keypoint_net import estimate
 
     SHIPPED = shipped("keypoints.pt")
 

@@ -6,8 +6,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from rokoko_like import END_SITES, rokoko_like_bvh
+from test_retarget_solve import make_rig
+
 from tasks.evaluation.rig_metrics import head_roll_deg
 from tasks.motion.bvh import parse_bvh
 from tasks.motion.kinematics import forward_kinematics, rest_pose
@@ -15,7 +16,6 @@ from tasks.motion.quaternions import quat_conj, quat_mul
 from tasks.motion.read_motion import motion_arrays
 from tasks.motion.retarget_solve import retarget, standing_rest
 from tasks.motion.skeleton_map import map_skeleton
-from test_retarget_solve import make_rig
 
 MOTIONS = Path(__file__).resolve().parents[2] / "examples" / "motions"
 LEAVES = {"Head": ("Neck", "Head"), "LeftHand": ("LeftForeArm", "LeftHand"), "RightHand": ("RightForeArm", "RightHand"),

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_retarget_solve import make_rig
 
 from spinup.errors import InputError
 from tasks.common.joint_tree import load_yaml, read_retarget_config, read_tree
@@ -17,7 +18,6 @@ from tasks.motion.retarget_solve import retarget
 from tasks.motion.tree_retarget import default_mapping, retarget_tree
 from tasks.motion.tree_rig import tree_layout
 from tasks.synth.critters import write_character
-from test_retarget_solve import make_rig
 
 ROOT = Path(__file__).resolve().parents[2]
 MOTIONS = ROOT / "examples" / "motions"

@@ -77,7 +77,7 @@ def test_filled_shapes_are_not_contour_and_survive_restroking(tmp_path: Path) ->
     rng = np.random.default_rng(1)
     for _ in range(6):
         restroke(arrays, rng, 0.35, 0.3)
-    for i, d in enumerate(seeds):
+    for i in range(len(seeds)):
         edges = arrays["edges"][i]
         far = cv2.distanceTransform((~edges).astype(np.uint8), cv2.DIST_L2, 5) > 14
         assert not (arrays["contour"][i] & far & arrays["pen"][i]).any()

@@ -7,8 +7,8 @@ import pytest
 
 from spinup.task import get_task
 from tasks.common.frames import Frame, write_frame, write_index
-from tasks.evaluation.style_scores import flicker
 from tasks.common.scores import masked_scores
+from tasks.evaluation.style_scores import flicker
 from workflows.presets import PRESETS
 
 pytestmark = pytest.mark.usefixtures("catalog")  # get_task by name: register the catalog here

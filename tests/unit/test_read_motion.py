@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from pydantic import ValidationError
 
 from spinup.errors import InputError
 from spinup.task import TaskContext
@@ -482,7 +483,7 @@ def test_task_rejects_bad_file(tmp_path):
 def test_params_are_documented_with_units():
     for name, f in ReadMotionParams.model_fields.items():
         assert f.description and "frames" in f.description, name
-    with pytest.raises(Exception):
+    with pytest.raises(ValidationError):
         ReadMotionParams(start=-1)
-    with pytest.raises(Exception):
+    with pytest.raises(ValidationError):
         ReadMotionParams(stride=2)

@@ -6,10 +6,10 @@ import json
 
 import numpy as np
 import pytest
+from test_style_net import FAST, toy, write_toy
 
 from spinup.errors import InputError
 from spinup.task import TaskContext
-from test_style_net import FAST, toy, write_toy
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 

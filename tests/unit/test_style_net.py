@@ -12,12 +12,22 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from pydantic import ValidationError
 
 from spinup.errors import InputError
 from spinup.task import TaskContext
-from tasks.style.style_net import build, discriminator, fuse_for_inference, perceptual_features, pick_device, ric_conv
-from tasks.style.style_training import infer, load_weights, patch_centres, split_holdout, texture_input, to_signed, to_uint8, train_patches
 from tasks.common.scores import masked_scores
+from tasks.style.style_net import build, discriminator, fuse_for_inference, perceptual_features, pick_device, ric_conv
+from tasks.style.style_training import (
+    infer,
+    load_weights,
+    patch_centres,
+    split_holdout,
+    texture_input,
+    to_signed,
+    to_uint8,
+    train_patches,
+)
 
 TINY = dict(widths=(4, 8, 8, 8, 8, 4), blocks=1, k_outer=3, smoothers=1)
 FAST = dict(width=4, blocks=1, smoothers=1, steps=60, batch=16, patch=16, tile=32, holdout=0.2, eval_every=20, patience=10)
@@ -351,7 +361,7 @@ def test_params_documented():
     p = TrainTextureParams(**PAPER_TEXTURE)
     assert p.net_config()["widths"] == (32, 64, 128, 128, 128, 64) and p.ric == "all"
     assert TrainOutlineParams(**PAPER_OUTLINE).ric == "none"
-    with pytest.raises(Exception):
+    with pytest.raises(ValidationError):
         TrainTextureParams(colour=1)
 
 

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 from spinup.task import TaskContext
+from tasks.common.joints import JOINT_NAMES
 from tasks.synth.biped_model import primitives
 from tasks.synth.biped_spec import sample_character
 from tasks.synth.contour_strokes import contour_lines, draw_contour_strokes, sample_style, stroke_sheet
-from tasks.common.joints import JOINT_NAMES
 from tasks.synth.sdf_render import render
 from tasks.synth.synth_bipeds import SynthBipedsParams, draw_view, synth_bipeds
 

@@ -30,6 +30,7 @@ def test_progress_reports_start_and_end(tmp_path: Path):
 
 def test_local_executor_forwards_progress_events(tmp_path: Path):
     from conftest import TextJob
+
     from spinup import runs
     from spinup.executors import LocalExecutor
     from store import Store
