@@ -26,7 +26,7 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     },
     # Narrower U-Nets (widths 4…16 instead of 8…32): inference 3.6x and a training step 1.9x faster on
     # this CPU, the same novel-view score, but 0.2-1.2 dB lower rest-frame PSNR on the bundled
-    # drawings (docs/speed.md, session 8).
+    # drawings (docs/speed.md, "2026-12-17: a renderer without Blender").
     "fast": {
         "train_texture": {"width": 4},
         "train_outline": {"width": 4},

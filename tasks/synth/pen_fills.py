@@ -5,7 +5,7 @@ albedo with the fills painted in, and whether it drew a face. Shapes: open mouth
 or pink, sometimes a tongue or teeth), eyes with a coloured iris or a dark filled eye, noses as
 filled ovals, cheeks, and on the torso pockets, patches, filled hearts/stars/circles/diamonds and
 buttons. The lines are stroked with the contour's own pen but labelled *not* contour (texture,
-issue 12 third round): a closed, filled shape inside the body is not by itself an occluding part.
+issue 12's pen-fills fine-tune): a closed, filled shape inside the body is not by itself an occluding part.
 The fills go into the albedo, so every re-stroking (which starts from albedo.png) keeps them; like
 a child's colouring they vary in colour (contrasting or close to the part's), texture (flat,
 crayon grain, hatching) and edge (exact, spilling 1-3 px past the pen line, or stopping short).

@@ -146,7 +146,7 @@ def test_fine_tuning_starts_from_init(tmp_path: Path) -> None:
 
 
 def test_weight_interpolation_moves_every_float_tensor_and_keeps_counters():
-    """Round 4's blend (tests/fixtures/contour_labels/interpolate.py): alpha 0 and 1 give the two ends."""
+    """The weight blend (tests/fixtures/contour_labels/interpolate.py): alpha 0 and 1 give the two ends."""
     import torch
 
     from tests.fixtures.contour_labels.interpolate import interpolate

@@ -1,4 +1,4 @@
-"""Issue 12, second round: what the synthetic contour data lacked next to the real drawings —
+"""Issue 12, occlusion fine-tune: what the synthetic contour data lacked next to the real drawings —
 occlusion contours inside the silhouette (a forearm across the body, a leg over the other),
 sketchy re-traced outlines, colouring past the outline — each off by default and labelled by the
 paper's rule (a line that closes a part's outline or separates overlapping parts is contour)."""

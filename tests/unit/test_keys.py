@@ -36,7 +36,7 @@ def test_pinned_default_params_of_pipeline_tasks():
 
     pinned = {"prepare": "ddec6af3dfd76713",  # issue 11: seg_method, seg_gap, seg_holes, joints_model
               "contour_mask_baseline": "c780d039d667448a",
-              "inpaint": "50571dc589bf6545",  # session 5: dilate 2 -> 0 (docs/contour-removal.md sweep)
+              "inpaint": "50571dc589bf6545",  # f5ea09e: dilate 2 -> 0 (docs/contour-removal.md sweep)
               "read_motion": "5a0601f18b88f3dd"}
     for name, digest in pinned.items():
         params = get_task(name).params().model_dump(mode="json")

@@ -1,4 +1,4 @@
-"""Issue 12, third round: filled closed shapes inside the body (open mouths, coloured eyes, pockets,
+"""Issue 12, pen-fills fine-tune: filled closed shapes inside the body (open mouths, coloured eyes, pockets,
 shirt symbols...) drawn with the outline's pen round a crayon fill, labelled not contour; off by
 default so every other consumer's data is unchanged."""
 
