@@ -11,27 +11,15 @@ from pathlib import Path
 from typing import Any
 
 from spinup import runs
-from spinup.errors import SpinupError
 from store import Store
-
-DEMO_JOB = Path(__file__).resolve().parent / "demo.toml"
-
-
-def _read_json(store: Store, outcome, name: str) -> dict[str, Any]:
-    entry = outcome.outputs["entries"][name]
-    return json.loads(store.objects.read_bytes(entry["digest"]))
-
-
-def _run(store: Store, executor, on_event, workflow: str, options: dict[str, Any], job: Path | None) -> dict:
-    return _make(store, executor, on_event, runs.load(job or DEMO_JOB, (), workflow=workflow, options=options,
-                                                      motions=[]))
+from workflows.eval_runs import DEMO_JOB, make_all, read_json, run_workflow
 
 
 def geometry(store: Store, executor, on_event, *, seeds: str) -> dict[str, Any]:
     """Evaluate the geometry stages on synthetic seeds with ground-truth meshes."""
-    done = _run(store, executor, on_event, "workflows.geometry_eval", {"seeds": seeds}, None)
+    done = run_workflow(store, executor, on_event, "workflows.geometry_eval", {"seeds": seeds}, None)
     o = next(o for o in done.values() if o.node.task == "eval_geometry")
-    return {"seeds": seeds, **_read_json(store, o, "metrics.json")}
+    return {"seeds": seeds, **read_json(store, o, "metrics.json")}
 
 
 def geometry_table(doc: dict[str, Any]) -> str:
@@ -57,19 +45,19 @@ def contour(store: Store, executor, on_event, *, seeds: str, job: Path | None, w
         options["pen"] = pen
     if weights is not None:
         options["weights"] = str(Path(weights).absolute())
-    done = _run(store, executor, on_event, "workflows.contour_eval", options, job)
+    done = run_workflow(store, executor, on_event, "workflows.contour_eval", options, job)
     doc: dict[str, Any] = {"seeds": seeds, "synthetic": None, "real": {}}
     if real:
         doc["labelled"] = {}
     for o in done.values():
         if o.node.task == "eval_contour" and o.outputs:
-            doc["synthetic"] = _read_json(store, o, "metrics.json")
+            doc["synthetic"] = read_json(store, o, "metrics.json")
         elif o.node.task == "score_contour_removal" and o.outputs:
-            doc["real"][o.node.target] = _read_json(store, o, "score.json")
+            doc["real"][o.node.target] = read_json(store, o, "score.json")
             doc["real"][o.node.target]["overlay"] = o.outputs["entries"]["overlay.png"]["digest"]
         elif o.node.task == "score_contour_real" and o.outputs:
             name = o.node.target.split("/")[0]
-            doc["labelled"][name] = _read_json(store, o, "score.json")
+            doc["labelled"][name] = read_json(store, o, "score.json")
             doc["labelled"][name]["overlay"] = o.outputs["entries"]["overlay.png"]["digest"]
     doc["real"] = dict(sorted(doc["real"].items()))
     if real:
@@ -125,15 +113,6 @@ def contour_table(doc: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def _make(store: Store, executor, on_event, loaded) -> dict:
-    done = runs.make(loaded, store, executor, on_event)
-    failed = [o for o in done.values() if o.status == "failed"]
-    if failed:
-        raise SpinupError(f"evaluation task {failed[0].node.task} ({failed[0].node.target}) failed: "
-                          f"{failed[0].error}; log: {failed[0].log}")
-    return done
-
-
 def motion(store: Store, executor, on_event, *, job: Path | None, sheet: Path | None = None,
            sheet_fps: float = 2.0) -> dict[str, Any]:
     """Retarget every motion of the job onto every character; collect the motion-consistency scores.
@@ -141,8 +120,8 @@ def motion(store: Store, executor, on_event, *, job: Path | None, sheet: Path | 
     With `sheet`, also render every clip from the front at `sheet_fps` and write a contact sheet
     (a row per character, the motions side by side)."""
     loaded = runs.load(job or DEMO_JOB, (), until="retarget")
-    done = _make(store, executor, on_event, loaded)
-    rows = {o.node.target: _read_json(store, o, "consistency.json")
+    done = make_all(store, executor, on_event, loaded)
+    rows = {o.node.target: read_json(store, o, "consistency.json")
             for o in done.values() if o.node.task == "retarget" and o.outputs}
     doc = {"job": str(loaded.job.path), "units": "degrees", "rows": dict(sorted(rows.items()))}
     if sheet is not None:
@@ -150,7 +129,7 @@ def motion(store: Store, executor, on_event, *, job: Path | None, sheet: Path | 
 
         params = {**loaded.job.params, "retarget": {**loaded.job.params.get("retarget", {}), "fps": sheet_fps}}
         clips = runs.load(loaded.job.path, (), until="render", params=params, cameras=[Camera(name="front")])
-        done = _make(store, executor, on_event, clips)
+        done = make_all(store, executor, on_event, clips)
         doc["sheet"] = str(write_sheet(store, done, sheet))
     return doc
 
@@ -221,7 +200,7 @@ def style(store: Store, executor, on_event, *, job: Path | None) -> dict[str, An
     chars = [c.name for c in base.job.characters]
     clip = f"{base.job.motions[0].name}/{base.job.cameras[0].name}" if base.job.motions else None
     targets = chars + ([f"{c}/{clip}" for c in chars] if clip else [])
-    done = _make(store, executor, on_event, runs.load(base.job.path, targets, until="stylize"))
+    done = make_all(store, executor, on_event, runs.load(base.job.path, targets, until="stylize"))
     by = {(o.node.task, o.node.target): o for o in done.values() if o.outputs}
     rows = {}
     with tempfile.TemporaryDirectory(prefix="spinup-style-") as tmp:

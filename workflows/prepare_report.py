@@ -12,20 +12,20 @@ from tasks.evaluation.eval_prepare import SEG_METHODS as SEG
 
 def prepare(store: Store, executor, on_event, *, seeds: str, sheet: Path | None = None) -> dict[str, Any]:
     """Score segmentation and joints on held-out synthetic photos and the bundled real drawings."""
-    from workflows.evaluate import _read_json, _run
+    from workflows.eval_runs import read_json, run_workflow
 
-    done = _run(store, executor, on_event, "workflows.prepare_eval", {"seeds": seeds}, None)
+    done = run_workflow(store, executor, on_event, "workflows.prepare_eval", {"seeds": seeds}, None)
     doc: dict[str, Any] = {"seeds": seeds, "synthetic": None, "faint": None, "real": {}}
     pictures: dict[str, bytes] = {}
     for o in done.values():
         if o.node.task == "eval_prepare" and o.outputs:
-            doc[o.node.target] = _read_json(store, o, "metrics.json")
+            doc[o.node.target] = read_json(store, o, "metrics.json")
             if o.node.target == "synthetic":
                 pictures[""] = store.objects.read_bytes(o.outputs["entries"]["sheet.png"]["digest"])
             else:
                 pictures["faint"] = store.objects.read_bytes(o.outputs["entries"]["sheet.png"]["digest"])
         elif o.node.task == "score_prepare" and o.outputs:
-            doc["real"][o.node.target] = _read_json(store, o, "score.json")
+            doc["real"][o.node.target] = read_json(store, o, "score.json")
             pictures[o.node.target] = store.objects.read_bytes(o.outputs["entries"]["picture.png"]["digest"])
     doc["real"] = dict(sorted(doc["real"].items()))
     if sheet is not None:

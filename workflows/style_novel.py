@@ -114,22 +114,22 @@ def novel(store, executor, on_event, *, job: Path | None, seeds: str | None, she
 
     from spinup import runs
     from spinup.job import load_job
-    from workflows.evaluate import _make, _read_json
+    from workflows.eval_runs import make_all, read_json
 
     t0 = time.monotonic()
     path = Path(job or JOB)
     options = {**load_job(path).options, **({"seeds": seeds} if seeds else {})}
     with tempfile.TemporaryDirectory(prefix="spinup-novel-") as tmp:
-        done = _make(store, executor, on_event, runs.load(path, ["data"], options=options))
+        done = make_all(store, executor, on_event, runs.load(path, ["data"], options=options))
         for o in done.values():
             if o.node.task == "synth_seed":
                 d = Path(tmp) / o.node.target.split("/")[1]
                 d.mkdir(parents=True)
                 store.objects.materialize({k: v for k, v in o.outputs["entries"].items() if k in SEED_FILES}, d,
                                           link=False)
-        done = _make(store, executor, on_event, runs.load(path, ["novel"], options={**options, "data": tmp}))
+        done = make_all(store, executor, on_event, runs.load(path, ["novel"], options={**options, "data": tmp}))
     o = next(o for o in done.values() if o.node.task == "eval_style_novel")
-    doc = {"job": str(path), "seeds": options.get("seeds", Options().seeds), **_read_json(store, o, "metrics.json"),
+    doc = {"job": str(path), "seeds": options.get("seeds", Options().seeds), **read_json(store, o, "metrics.json"),
            "wall_s": round(time.monotonic() - t0, 1),
            "ran": sum(1 for x in done.values() if x.status == "ran")}
     if sheet is not None:

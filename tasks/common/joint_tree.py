@@ -14,55 +14,8 @@ from pathlib import Path
 from typing import Any
 
 from spinup.errors import InputError, shown
+from tasks.common.char_cfg import as_point, check_yaml, joint_locations, parse_yaml, safe_yaml_loader
 from tasks.common.joints import JOINT_NAMES, PARENTS
-
-
-def safe_yaml_loader():
-    """A yaml.SafeLoader subclass that also reads ``!!python/tuple`` (as a tuple), and nothing else unsafe."""
-    import yaml
-
-    class TupleSafeLoader(yaml.SafeLoader):
-        pass
-
-    def tuple_ctor(loader, node):
-        return tuple(loader.construct_sequence(node, deep=True))
-
-    TupleSafeLoader.add_constructor("tag:yaml.org,2002:python/tuple", tuple_ctor)
-    return TupleSafeLoader
-
-
-MAX_YAML_DEPTH = 64  # a char_cfg.yaml nests 3 deep; the composer recurses once per level
-MAX_YAML_NODES = 100_000  # counted with every alias expanded (a 360-byte "billion laughs" is 10^9 nodes)
-
-
-def check_yaml(text: str, role: str, what: str) -> None:
-    """Refuse YAML nested deeper than MAX_YAML_DEPTH or of more than MAX_YAML_NODES nodes once its
-    aliases are expanded, from the parser's event stream (iterative) before anything is built."""
-    import yaml
-
-    depth = nodes = 0
-    sizes: dict[str, int] = {}  # anchor -> nodes under it, aliases expanded
-    open_: list[tuple[str | None, int]] = []
-    for ev in yaml.parse(text, Loader=safe_yaml_loader()):
-        if isinstance(ev, yaml.AliasEvent):
-            nodes += sizes.get(ev.anchor, 1)
-        elif isinstance(ev, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
-            depth, nodes = depth + 1, nodes + 1
-            open_.append((ev.anchor, nodes))
-            if depth > MAX_YAML_DEPTH:
-                raise InputError(f"{role}: YAML nested more than {MAX_YAML_DEPTH} levels deep; expected {what}")
-        elif isinstance(ev, (yaml.SequenceEndEvent, yaml.MappingEndEvent)):
-            depth -= 1
-            anchor, start = open_.pop()
-            if anchor is not None:
-                sizes[anchor] = nodes - start + 1
-        elif isinstance(ev, yaml.ScalarEvent):
-            nodes += 1
-            if ev.anchor is not None:
-                sizes[ev.anchor] = 1
-        if nodes > MAX_YAML_NODES:
-            raise InputError(f"{role}: YAML of more than {MAX_YAML_NODES} values once its aliases (*name) are "
-                             f"expanded; expected {what}")
 
 
 def load_yaml(text: str, role: str, what: str) -> Any:
@@ -119,15 +72,13 @@ def _order(parents: dict[str, str | None], role: str) -> tuple[str, ...]:
 
 def tree_from_doc(doc: Any, image_size: tuple[int, int], role: str) -> JointTree:
     """A JointTree from a char_cfg.yaml document or our joints.json ({joints, parents}); checks bounds."""
-    from tasks.common.joints import _as_point
-
     if not isinstance(doc, dict):
         raise InputError(f"{role}: top level is {type(doc).__name__}; expected a mapping with a 'skeleton' list")
     locs: dict[str, tuple[float, float]] = {}
     parents: dict[str, str | None] = {}
     if isinstance(doc.get("joints"), dict):
         for name, loc in doc["joints"].items():
-            locs[str(name)] = _as_point(loc, name, role)
+            locs[str(name)] = as_point(loc, name, role)
         given = doc.get("parents") if isinstance(doc.get("parents"), dict) else PARENTS
         parents = {n: (None if given.get(n) is None else str(given.get(n))) for n in locs}
     elif isinstance(doc.get("skeleton"), list):
@@ -137,7 +88,7 @@ def tree_from_doc(doc: Any, image_size: tuple[int, int], role: str) -> JointTree
             name = str(item["name"])
             if name in locs:
                 raise InputError(f"{role}: joint {name} appears twice; expected unique joint names")
-            locs[name] = _as_point(item["loc"], name, role)
+            locs[name] = as_point(item["loc"], name, role)
             p = item.get("parent")
             parents[name] = None if p in (None, "", "null") else str(p)
     else:
@@ -157,10 +108,8 @@ def tree_from_doc(doc: Any, image_size: tuple[int, int], role: str) -> JointTree
 
 def read_tree(path: Path, image_size: tuple[int, int], role: str = "joints") -> JointTree:
     """Read any joint tree from a char_cfg.yaml (or joints.json) for a (W, H) image."""
-    from tasks.common.joints import _locations, _parse_yaml
-
-    doc = _parse_yaml(path, role)
-    _, size = _locations(doc, role)  # the same checks and messages as the biped reader
+    doc = parse_yaml(path, role)
+    _, size = joint_locations(doc, role)  # the same checks and messages as the biped reader
     if size is not None and size != tuple(image_size):
         raise InputError(f"{role}: char_cfg is for a {size[0]}x{size[1]} image but the drawing is "
                          f"{image_size[0]}x{image_size[1]}; expected the same size")
@@ -169,9 +118,7 @@ def read_tree(path: Path, image_size: tuple[int, int], role: str = "joints") -> 
 
 def joint_names(path: Path, role: str = "joints") -> list[str]:
     """The joint names of a char_cfg.yaml / joints.json, unchecked (to tell the biped from other trees)."""
-    from tasks.common.joints import _locations, _parse_yaml
-
-    return list(_locations(_parse_yaml(path, role), role)[0])
+    return list(joint_locations(parse_yaml(path, role), role)[0])
 
 
 def tree_array(tree: JointTree):

@@ -7,9 +7,10 @@ character's right, which is the viewer's left in a frontal drawing.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
-from spinup.errors import InputError, shown
+from spinup.errors import InputError
+from tasks.common.char_cfg import joint_locations, parse_yaml
 
 if TYPE_CHECKING:
     import numpy as np
@@ -36,69 +37,9 @@ JOINT_NAMES: tuple[str, ...] = tuple(PARENTS)
 SIDE_COLORS = {"right": (40, 80, 255), "left": (255, 40, 40)}  # RGB; the spine is yellow
 
 
-def _parse_yaml(path: Path, role: str) -> Any:
-    """Load a YAML (or JSON) file, or raise InputError with the parser's one-line reason."""
-    import yaml
-
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(f"{role}: file {path} does not exist; expected a char_cfg.yaml") from None
-    except (OSError, UnicodeDecodeError) as e:
-        why = e.__class__.__name__
-        raise InputError(f"{role}: cannot read {path} as text ({why}); expected a char_cfg.yaml") from None
-    from tasks.common.joint_tree import check_yaml  # (joint_tree imports this module)
-
-    try:
-        check_yaml(text, role, "a char_cfg.yaml")
-        return yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        problem = " ".join(str(getattr(e, "problem", None) or e.__class__.__name__).split())
-        raise InputError(f"{role}: malformed YAML in {path}{where} ({problem}); expected a char_cfg.yaml") from None
-
-
-def _as_point(value: Any, name: str, role: str) -> tuple[float, float]:
-    """Check that `value` is an [x, y] pair of numbers."""
-    ok = isinstance(value, (list, tuple)) and len(value) == 2
-    ok = ok and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
-    if not ok:
-        raise InputError(f"{role}: joint {name} has loc {shown(value)}; expected [x, y] in pixels")
-    return float(value[0]), float(value[1])
-
-
-def _locations(doc: Any, role: str) -> tuple[dict[str, tuple[float, float]], tuple[int, int] | None]:
-    """Pull {name: (x, y)} and the declared (width, height) out of a char_cfg or joints.json document."""
-    if not isinstance(doc, dict):
-        raise InputError(f"{role}: top level is {type(doc).__name__}; expected a mapping with a 'skeleton' list")
-    locs: dict[str, tuple[float, float]] = {}
-    if isinstance(doc.get("joints"), dict):  # our own joints.json
-        for name, loc in doc["joints"].items():
-            locs[str(name)] = _as_point(loc, name, role)
-        size = doc.get("size")
-    elif isinstance(doc.get("skeleton"), list):  # AnimatedDrawings char_cfg.yaml
-        for item in doc["skeleton"]:
-            if not isinstance(item, dict) or "name" not in item or "loc" not in item:
-                raise InputError(
-                    f"{role}: skeleton entry {shown(item)} lacks 'name' or 'loc'; expected {{name, loc, parent}}"
-                )
-            locs[str(item["name"])] = _as_point(item["loc"], item["name"], role)
-        size = [doc["width"], doc["height"]] if "width" in doc and "height" in doc else None
-    else:
-        keys = ", ".join(map(str, doc)) or "none"
-        raise InputError(f"{role}: no 'skeleton' list (keys: {keys}); expected a char_cfg.yaml")
-    if size is not None:
-        try:
-            size = (int(size[0]), int(size[1]))
-        except (TypeError, ValueError, IndexError):
-            raise InputError(f"{role}: width/height {shown(size)} are not integers; expected pixels") from None
-    return locs, size
-
-
 def read_joints(path: Path, image_size: tuple[int, int], role: str = "joints") -> dict[str, tuple[float, float]]:
     """Read the 16 joints of a char_cfg.yaml for an image of (W, H) `image_size`; check names and bounds."""
-    locs, size = _locations(_parse_yaml(path, role), role)
+    locs, size = joint_locations(parse_yaml(path, role), role)
     w, h = image_size
     if size is not None and size != (w, h):
         raise InputError(

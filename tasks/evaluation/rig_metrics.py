@@ -62,7 +62,7 @@ def limb_vertices(verts: np.ndarray, bones: list[dict], mask: np.ndarray) -> dic
     from scipy import ndimage as ndi
     from skimage.morphology import disk
 
-    from tasks.motion.rig import segment_distances
+    from tasks.motion.body_parts import segment_distances
 
     dt = ndi.distance_transform_edt(mask)
     r, c = vertex_pixels(verts, mask.shape[0])

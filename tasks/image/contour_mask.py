@@ -17,7 +17,7 @@ from tasks.image.ffc_resnet import FORMAT
 if TYPE_CHECKING:
     import numpy as np
 
-_EXPECTED = f"expected a weights.pt written by train_contour (format {FORMAT!r})"
+EXPECTED = f"expected a weights.pt written by train_contour (format {FORMAT!r})"
 
 
 class ContourMaskParams(Params):
@@ -33,7 +33,7 @@ def load_model(path: Path):  # -> torch.nn.Module
     from tasks.common.torch_model import load_network
     from tasks.image.ffc_resnet import build, fuse_for_inference
 
-    model, _ = load_network(path, "weights", FORMAT, "spinup FFC contour model", _EXPECTED, build)
+    model, _ = load_network(path, "weights", FORMAT, "spinup FFC contour model", EXPECTED, build)
     return fuse_for_inference(model).to(memory_format=torch.channels_last)
 
 

@@ -203,9 +203,9 @@ def train_contour(ctx: TaskContext, params: TrainContourParams, data: Path, init
     model = build(**cfg)
     if init is not None:
         from tasks.common.torch_model import load_network
-        from tasks.image.contour_mask import _EXPECTED
+        from tasks.image.contour_mask import EXPECTED
 
-        start, _ = load_network(Path(init), "init", FORMAT, "spinup FFC contour model", _EXPECTED, build)
+        start, _ = load_network(Path(init), "init", FORMAT, "spinup FFC contour model", EXPECTED, build)
         if start.config != model.config:
             raise InputError(f"init: {init} was trained with {start.config}; expected the params' {model.config}")
         model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in start.state_dict().items()})

@@ -173,11 +173,20 @@ def _exit(own: np.ndarray, joints: list[np.ndarray]) -> np.ndarray | None:
     return pts[hit[0]]
 
 
+def segment_distances(verts: np.ndarray, bones: list[dict]) -> np.ndarray:
+    """(N, B) distance from each vertex to each bone segment."""
+    import numpy as np
+
+    h = np.array([b["head"] for b in bones])
+    t = np.array([b["tail"] for b in bones])
+    d = t - h
+    s = np.clip(np.einsum("nbk,bk->nb", verts[:, None] - h[None], d) / np.maximum((d * d).sum(1), 1e-12), 0, 1)
+    return np.linalg.norm(verts[:, None] - (h[None] + s[..., None] * d[None]), axis=2)
+
+
 def part_weights(verts: np.ndarray, base: np.ndarray, bones: list[dict], parts: Parts, mix: float = 1e-3) -> np.ndarray:
     """(V, B) weights: each part's bones, blended by membership; (V, 3) rest verts, (V, B) base (bone heat) weights."""
     import numpy as np
-
-    from tasks.motion.rig import segment_distances
 
     names = [b["name"] for b in bones]
     side = parts.label.shape[0]

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from spinup.errors import InputError
-from tasks.motion.bvh_hierarchy import CHANNEL_NAMES, MAX_DEPTH, _Cursor, _decode, _fail, _HierarchyParser, _show  # noqa: F401  (re-exported)
+from tasks.motion.bvh_hierarchy import Cursor, HierarchyParser, bvh_error, decode_text, quote
 from tasks.motion.kinematics import rest_pose
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -52,8 +52,8 @@ def check_size(size: int) -> None:
     """Refuse a BVH of `size` bytes over the byte limit, before it is read."""
     cap = limit("SPINUP_MAX_BVH_BYTES", MAX_BYTES)
     if size > cap:
-        raise _fail(f"the file is {size / 1e6:.1f} MB, over the limit of {cap / 1e6:.1f} MB; "
-                    "set SPINUP_MAX_BVH_BYTES to raise it, or cut the motion shorter")
+        raise bvh_error(f"the file is {size / 1e6:.1f} MB, over the limit of {cap / 1e6:.1f} MB; "
+                        "set SPINUP_MAX_BVH_BYTES to raise it, or cut the motion shorter")
 
 
 @dataclass(frozen=True)
@@ -147,8 +147,8 @@ def _motion_header(lines: list[str], start: int, cut_mid_token: bool) -> tuple[i
 
     def bad(ln: int, msg: str) -> InputError:
         if ln == last and cut_mid_token:
-            return _fail(f"file ends in the MOTION header (cut at '{_show(lines[ln - 1].strip())}')")
-        return _fail(f"line {ln}: {msg}")
+            return bvh_error(f"file ends in the MOTION header (cut at '{quote(lines[ln - 1].strip())}')")
+        return bvh_error(f"line {ln}: {msg}")
 
     def header_line(what: str) -> tuple[int, str]:
         nonlocal i
@@ -157,26 +157,26 @@ def _motion_header(lines: list[str], start: int, cut_mid_token: bool) -> tuple[i
             i += 1
             if s.strip():
                 return i, s
-        raise _fail(f"file ends in the MOTION header, expected '{what}'")
+        raise bvh_error(f"file ends in the MOTION header, expected '{what}'")
 
     def header_value(what: str, noun: str, regex, cast, kind: str, after: str):
         ln, s = header_line(what)
         m = regex.match(s)
         if not m:
-            raise bad(ln, f"expected '{what}' after {after}, found '{_show(s.strip())}'")
+            raise bad(ln, f"expected '{what}' after {after}, found '{quote(s.strip())}'")
         try:
             return ln, cast(m.group(1)), m.group(1)
         except ValueError:
-            raise bad(ln, f"{noun} '{_show(m.group(1))}' is not {kind}") from None
+            raise bad(ln, f"{noun} '{quote(m.group(1))}' is not {kind}") from None
 
     ln, n_frames, _ = header_value("Frames: <count>", "frame count", _FRAMES_RE, int, "an integer", "MOTION")
     if n_frames < 0:
         raise bad(ln, f"negative frame count {n_frames}")
     ln, frame_time, raw = header_value("Frame Time: <seconds>", "frame time", _FRAME_TIME_RE, float, "a number", "'Frames:'")
     if not (0 < frame_time < float("inf")):
-        raise bad(ln, f"frame time {_show(raw)} s, expected a positive number of seconds")
+        raise bad(ln, f"frame time {quote(raw)} s, expected a positive number of seconds")
     if not (MIN_FRAME_TIME <= frame_time <= MAX_FRAME_TIME):
-        raise bad(ln, f"frame time {_show(raw)} s, expected {MIN_FRAME_TIME:g} to {MAX_FRAME_TIME:g} s "
+        raise bad(ln, f"frame time {quote(raw)} s, expected {MIN_FRAME_TIME:g} to {MAX_FRAME_TIME:g} s "
                       f"({1 / MAX_FRAME_TIME:g} to {1 / MIN_FRAME_TIME:g} frames per second)")
     return n_frames, frame_time, i
 
@@ -186,16 +186,16 @@ def parse_bvh(data: bytes | str) -> Bvh:
     import numpy as np
 
     check_size(len(data.encode("utf-8", "replace") if isinstance(data, str) else data))
-    text = _decode(data)
+    text = decode_text(data)
     lines = text.splitlines()
     if not any(line.strip() for line in lines):
-        raise _fail("empty file, expected a BVH starting with 'HIERARCHY'")
-    cur = _Cursor(lines)
+        raise bvh_error("empty file, expected a BVH starting with 'HIERARCHY'")
+    cur = Cursor(lines)
     cur.cut_mid_token = not text[-1:].isspace()
     first = cur.next() or ""
     if first.upper() != "HIERARCHY":
-        raise _fail(f"not a BVH file: starts with '{_show(first)}', expected 'HIERARCHY'")
-    hp = _HierarchyParser(cur)
+        raise bvh_error(f"not a BVH file: starts with '{quote(first)}', expected 'HIERARCHY'")
+    hp = HierarchyParser(cur)
 
     def cut_short(tok: str, expected: str) -> bool:
         """The file ends in the middle of `tok`, a prefix of the keyword expected there."""
@@ -203,33 +203,33 @@ def parse_bvh(data: bytes | str) -> Bvh:
 
     tok = cur.next()
     if tok is None:
-        raise _fail("file ends after 'HIERARCHY', expected 'ROOT'")
+        raise bvh_error("file ends after 'HIERARCHY', expected 'ROOT'")
     if tok.upper() != "ROOT":
         if cut_short(tok, "ROOT"):
-            raise _fail(f"file ends after 'HIERARCHY' (cut at '{_show(tok)}'), expected 'ROOT'")
-        raise _fail(f"line {cur.line}: expected 'ROOT' after 'HIERARCHY', found '{_show(tok)}'")
+            raise bvh_error(f"file ends after 'HIERARCHY' (cut at '{quote(tok)}'), expected 'ROOT'")
+        raise bvh_error(f"line {cur.line}: expected 'ROOT' after 'HIERARCHY', found '{quote(tok)}'")
     hp.joint(-1, "ROOT")
 
     tok = cur.next()
     if tok is None:
-        raise _fail("file ends after the HIERARCHY, expected a MOTION section")
+        raise bvh_error("file ends after the HIERARCHY, expected a MOTION section")
     if tok.upper() == "ROOT":
-        raise _fail(f"line {cur.line}: a second ROOT; only one skeleton per file is supported")
+        raise bvh_error(f"line {cur.line}: a second ROOT; only one skeleton per file is supported")
     if tok.upper() != "MOTION":
         if cut_short(tok, "MOTION"):
-            raise _fail(f"file ends after the HIERARCHY (cut at '{_show(tok)}'), expected a MOTION section")
-        raise _fail(f"line {cur.line}: unexpected '{_show(tok)}' after the HIERARCHY, expected 'MOTION'")
+            raise bvh_error(f"file ends after the HIERARCHY (cut at '{quote(tok)}'), expected a MOTION section")
+        raise bvh_error(f"line {cur.line}: unexpected '{quote(tok)}' after the HIERARCHY, expected 'MOTION'")
     if cur.rest_of_line():
-        raise _fail(f"line {cur.line}: unexpected text after 'MOTION'")
+        raise bvh_error(f"line {cur.line}: unexpected text after 'MOTION'")
     n_frames, frame_time, row_start = _motion_header(lines, cur.li + 1, cur.cut_mid_token)
     cap = limit("SPINUP_MAX_BVH_FRAMES", MAX_FRAMES)
     if n_frames > cap:
-        raise _fail(f"'Frames: {n_frames}' is over the limit of {cap} frames; set SPINUP_MAX_BVH_FRAMES "
-                    "to raise it, or cut the motion shorter")
+        raise bvh_error(f"'Frames: {n_frames}' is over the limit of {cap} frames; set SPINUP_MAX_BVH_FRAMES "
+                        "to raise it, or cut the motion shorter")
     cap = limit("SPINUP_MAX_BVH_SECONDS", int(MAX_DURATION_S))
     if n_frames * frame_time > cap:
-        raise _fail(f"{n_frames} frames of {frame_time:g} s last {n_frames * frame_time:.0f} s, over the limit of "
-                    f"{cap} s; set SPINUP_MAX_BVH_SECONDS to raise it, or cut the motion shorter")
+        raise bvh_error(f"{n_frames} frames of {frame_time:g} s last {n_frames * frame_time:.0f} s, over the limit of "
+                        f"{cap} s; set SPINUP_MAX_BVH_SECONDS to raise it, or cut the motion shorter")
 
     names, channels = hp.names, hp.channels
     n_ch = sum(len(c) for c in channels)
@@ -244,14 +244,14 @@ def parse_bvh(data: bytes | str) -> Bvh:
         msg = f"'Frames: {n_frames}' but only {len(rows)} frame rows"
         if rows and len(rows[-1]) != n_ch:
             msg += f", the last one with {len(rows[-1])} of {n_ch} values (file truncated?)"
-        raise _fail(msg)
+        raise bvh_error(msg)
     for i in range(n_frames):
         if len(rows[i]) != n_ch:
             cut = " (file truncated?)" if i == len(rows) - 1 and cur.cut_mid_token else ""
-            raise _fail(f"frame {i} (line {row_lines[i]}) has {len(rows[i])} values, "
-                        f"expected {n_ch} (the channels of {len(names)} joints){cut}")
+            raise bvh_error(f"frame {i} (line {row_lines[i]}) has {len(rows[i])} values, "
+                            f"expected {n_ch} (the channels of {len(names)} joints){cut}")
     if len(rows) > n_frames:
-        raise _fail(f"'Frames: {n_frames}' but {len(rows)} frame rows (line {row_lines[n_frames]} onward is extra)")
+        raise bvh_error(f"'Frames: {n_frames}' but {len(rows)} frame rows (line {row_lines[n_frames]} onward is extra)")
     try:
         values = np.array(rows, dtype=np.float64).reshape(n_frames, n_ch)
     except ValueError:
@@ -266,9 +266,9 @@ def parse_bvh(data: bytes | str) -> Bvh:
                     ok = False
                 if not ok:
                     jn, cn = col_desc[k]
-                    raise _fail(f"frame {i} (line {row_lines[i]}) value {k + 1} is '{_show(t)}', "
-                                f"expected a finite number ({cn} of joint {_show(jn)})")
-        raise _fail("frame values are not numbers")  # pragma: no cover  (the loop above finds it)
+                    raise bvh_error(f"frame {i} (line {row_lines[i]}) value {k + 1} is '{quote(t)}', "
+                                    f"expected a finite number ({cn} of joint {quote(jn)})")
+        raise bvh_error("frame values are not numbers")  # pragma: no cover  (the loop above finds it)
 
     return Bvh(
         names=tuple(names),

@@ -16,16 +16,17 @@ _TOKEN_RE = re.compile(r"[{}]|[^\s{}]+")
 MAX_DEPTH = 200  # joints nested deeper than this are refused (the parser recurses once per level)
 
 
-def _show(s: str, limit: int = 40) -> str:
+def quote(s: str, limit: int = 40) -> str:
     """Quote a piece of the file for a one-line message: printable, short (the one echo helper)."""
     return shown(s, limit)
 
 
-def _fail(msg: str) -> InputError:
+def bvh_error(msg: str) -> InputError:
+    """Make the InputError for a BVH problem: "bvh: " and `msg` on one line."""
     return InputError("bvh: " + " ".join(msg.split()))
 
 
-class _Cursor:
+class Cursor:
     """Token reader over the lines of the HIERARCHY; ``line`` is the 1-based line of the last token read."""
 
     def __init__(self, lines: list[str]):
@@ -65,12 +66,13 @@ class _Cursor:
         return self.peek() is None
 
 
-def _decode(data: bytes | str) -> str:
+def decode_text(data: bytes | str) -> str:
+    """Decode a BVH file's bytes as text (UTF-8, else Latin-1); refuse binary data."""
     if isinstance(data, str):
         text = data
     else:
         if b"\0" in data[:4096]:
-            raise _fail(f"not a BVH file: binary data (starts with {data[:8]!r}), expected text starting with 'HIERARCHY'")
+            raise bvh_error(f"not a BVH file: binary data (starts with {data[:8]!r}), expected text starting with 'HIERARCHY'")
         try:
             text = data.decode("utf-8")
         except UnicodeDecodeError:
@@ -78,10 +80,10 @@ def _decode(data: bytes | str) -> str:
     return text.lstrip("\ufeff")
 
 
-class _HierarchyParser:
+class HierarchyParser:
     """Recursive-descent parser of the HIERARCHY section."""
 
-    def __init__(self, cur: _Cursor):
+    def __init__(self, cur: Cursor):
         self.cur = cur
         self.names: list[str] = []
         self.parents: list[int] = []
@@ -96,13 +98,13 @@ class _HierarchyParser:
     # -- helpers
     def truncated(self) -> InputError:
         where = f" (unclosed '{{' of {self.stack[-1]})" if self.stack else ""
-        return _fail(f"file ends inside the HIERARCHY{where}")
+        return bvh_error(f"file ends inside the HIERARCHY{where}")
 
     def bad(self, msg: str) -> InputError:
         """An error at the last token read; a file cut in the middle of that token is reported as truncated."""
         if self.cur.at_end() and self.cur.cut_mid_token:
             return self.truncated()
-        return _fail(f"line {self.cur.line}: {msg}")
+        return bvh_error(f"line {self.cur.line}: {msg}")
 
     def take(self) -> str:
         tok = self.cur.next()
@@ -115,9 +117,9 @@ class _HierarchyParser:
         try:
             v = float(tok)
         except ValueError:
-            raise self.bad(f"'{_show(tok)}' in {ctx} is not a number") from None
+            raise self.bad(f"'{quote(tok)}' in {ctx} is not a number") from None
         if v != v or v in (float("inf"), float("-inf")):
-            raise self.bad(f"{ctx} has non-finite value '{_show(tok)}'")
+            raise self.bad(f"{ctx} has non-finite value '{quote(tok)}'")
         return v
 
     def offset(self, ctx: str) -> tuple[float, float, float]:
@@ -127,7 +129,7 @@ class _HierarchyParser:
     def open_brace(self, ctx: str) -> None:
         tok = self.take()
         if tok != "{":
-            raise self.bad(f"expected '{{' after {ctx}, found '{_show(tok)}'")
+            raise self.bad(f"expected '{{' after {ctx}, found '{quote(tok)}'")
         self.stack.append(ctx)
 
     def channel_list(self, ctx: str) -> tuple[str, ...]:
@@ -135,7 +137,7 @@ class _HierarchyParser:
         try:
             n = int(tok)
         except ValueError:
-            raise self.bad(f"CHANNELS count '{_show(tok)}' of {ctx} is not an integer") from None
+            raise self.bad(f"CHANNELS count '{quote(tok)}' of {ctx} is not an integer") from None
         if not 0 <= n <= 6:
             raise self.bad(f"CHANNELS {n} in {ctx}, expected 0 to 6 channels")
         out: list[str] = []
@@ -143,7 +145,7 @@ class _HierarchyParser:
             t = self.take()
             c = _CHANNEL_BY_LOWER.get(t.lower())
             if c is None:
-                raise self.bad(f"unknown channel '{_show(t)}' in {ctx} (CHANNELS {n}), expected one of {' '.join(CHANNEL_NAMES)}")
+                raise self.bad(f"unknown channel '{quote(t)}' in {ctx} (CHANNELS {n}), expected one of {' '.join(CHANNEL_NAMES)}")
             if c in out:
                 raise self.bad(f"channel {c} listed twice in {ctx}")
             out.append(c)
@@ -153,7 +155,7 @@ class _HierarchyParser:
     def joint(self, parent: int, keyword: str) -> None:
         self.depth += 1
         if self.depth > MAX_DEPTH:
-            raise _fail(f"line {self.cur.line}: joints nested more than {MAX_DEPTH} levels deep")
+            raise bvh_error(f"line {self.cur.line}: joints nested more than {MAX_DEPTH} levels deep")
         try:
             self._joint(parent, keyword)
         finally:
@@ -170,13 +172,13 @@ class _HierarchyParser:
         if not name:
             if cur.at_end():
                 raise self.truncated()
-            raise _fail(f"line {kw_line}: {keyword} without a name")
+            raise bvh_error(f"line {kw_line}: {keyword} without a name")
         if name in self.seen:
             if cur.at_end() and cur.cut_mid_token:
                 raise self.truncated()
-            raise _fail(f"line {kw_line}: duplicate joint name '{_show(name)}' (first defined on line {self.seen[name]})")
+            raise bvh_error(f"line {kw_line}: duplicate joint name '{quote(name)}' (first defined on line {self.seen[name]})")
         self.seen[name] = kw_line
-        ctx = f"joint {_show(name)}"
+        ctx = f"joint {quote(name)}"
         self.open_brace(ctx)
         j = len(self.names)
         self.names.append(name)
@@ -201,7 +203,7 @@ class _HierarchyParser:
                 has_channels = True
             elif up in ("JOINT", "END", "}"):
                 if not has_offset:
-                    raise self.bad(f"{ctx} has no OFFSET before '{_show(tok)}'")
+                    raise self.bad(f"{ctx} has no OFFSET before '{quote(tok)}'")
                 if up == "JOINT":
                     has_children = True
                     self.joint(j, "JOINT")
@@ -212,20 +214,20 @@ class _HierarchyParser:
                     self.stack.pop()
                     return
             else:
-                raise self.bad(f"unexpected '{_show(tok)}' in {ctx}, expected OFFSET, CHANNELS, JOINT, End Site or '}}'")
+                raise self.bad(f"unexpected '{quote(tok)}' in {ctx}, expected OFFSET, CHANNELS, JOINT, End Site or '}}'")
 
     def end_site(self, j: int, name: str) -> None:
         if (self.cur.peek() or "").upper() == "SITE":
             self.cur.next()
-        ctx = f"End Site of joint {_show(name)}"
+        ctx = f"End Site of joint {quote(name)}"
         self.open_brace(ctx)
         kw = self.take()
         if kw.upper() != "OFFSET":
-            raise self.bad(f"expected OFFSET in {ctx}, found '{_show(kw)}'")
+            raise self.bad(f"expected OFFSET in {ctx}, found '{quote(kw)}'")
         off = self.offset(ctx)
         close = self.take()
         if close != "}":
-            raise self.bad(f"expected '}}' closing {ctx}, found '{_show(close)}'")
+            raise self.bad(f"expected '}}' closing {ctx}, found '{quote(close)}'")
         self.stack.pop()
         self.end_parents.append(j)
         self.end_offsets.append(off)

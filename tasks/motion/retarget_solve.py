@@ -33,6 +33,7 @@ from tasks.motion.quaternions import (
     unit,
 )
 from tasks.motion.skeleton_map import REQUIRED, map_skeleton, source_ends
+from tasks.motion.source_axes import align_axes, posed_axes, standing_rest
 
 if TYPE_CHECKING:  # pragma: no cover
     import numpy as np
@@ -70,50 +71,6 @@ class Retargeted:
 
 
 # ----------------------------------------------------------------------------- source side
-
-
-def align_axes(rest: np.ndarray, hips: int, head: int, left: int, right: int,
-               up: np.ndarray | None = None) -> np.ndarray:
-    """Rotation M (3, 3) taking the source's left to +x, up to +y, facing to +z.
-
-    rest: (J, 3) rest joint positions; hips / head / left / right: joint indices (left / right: the
-    up-legs or shoulders). up: (3,) the source up vector (default: the axis, with sign, along which
-    the head is farthest from the hips, as tasks.motion.bvh.guess_up_axis picks it).
-    """
-    import numpy as np
-
-    rest = np.asarray(rest, float)
-    if up is None:
-        d = rest[head] - rest[hips]
-        k = int(np.argmax(np.abs(d)))
-        up = np.eye(3)[k] * (1.0 if d[k] >= 0 else -1.0)
-    up = unit(np.asarray(up, float))
-    lr = rest[left] - rest[right]
-    lr = lr - np.dot(lr, up) * up
-    if np.linalg.norm(lr) < 1e-9:
-        raise InputError("retarget: the source's left and right joints coincide across its up axis; cannot tell its facing")
-    lr = unit(lr)
-    return np.stack([lr, up, np.cross(lr, up)])
-
-
-def standing_rest(rest: np.ndarray, ix: Mapping[str, int]) -> bool:
-    """Whether the (J, 3) rest pose stands: left and right apart across its up axis, both legs within 45° of down.
-
-    A rest that does not (a Rokoko Studio export lies along +X) says nothing about how the joints
-    are turned in a standing pose, so the twist and the leaf bones must not be measured from it.
-    """
-    import numpy as np
-
-    try:
-        M = align_axes(rest, ix["Hips"], ix["Head"], ix["LeftUpLeg"], ix["RightUpLeg"])
-    except InputError:
-        return False
-    for s in ("Left", "Right"):
-        end = ix.get(f"{s}Foot", ix[f"{s}Leg"])
-        leg = unit(np.asarray(rest[end] - rest[ix[f"{s}UpLeg"]], float))
-        if not np.dot(leg, -M[1]) > np.cos(np.radians(45)):
-            return False
-    return True
 
 
 def resample(motion: Mapping, fps: float, start_s: float = 0.0, end_s: float | None = None):
@@ -374,9 +331,7 @@ def retarget(motion: Mapping, rig: Mapping, mapping: Mapping[str, str | None] | 
     if reference == "rest":
         M = align_axes(rest_j, ix["Hips"], ix["Head"], ix["LeftUpLeg"], ix["RightUpLeg"])
         rest_pts = np.concatenate([rest_j, rest_e]) @ M.T
-    else:  # up and facing from the posed skeleton (tasks.motion.tree_retarget.posed_axes)
-        from tasks.motion.tree_retarget import posed_axes
-
+    else:  # up and facing from the posed skeleton
         r0, t0_ = np.asarray(motion["rotations"], float)[:1], np.asarray(motion["translations"], float)[:1]
         raw, _ = _source_pose(motion, r0, t0_, np.eye(3))
         M = posed_axes(raw[0], ix["Hips"], ix["Head"], [ix["LeftUpLeg"], ix["LeftArm"]],

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from spinup.task import Field, Params, TaskContext, task
+from tasks.motion.body_parts import segment_distances
 from tasks.motion.rig_format import RIG_FORMAT
 
 if TYPE_CHECKING:
@@ -131,17 +132,6 @@ def bone_layout(j3: dict[str, np.ndarray], covered: np.ndarray, zf: np.ndarray, 
         out.append({"name": name, "parent": BONE_PARENTS[name], "head": head.round(4).tolist(),
                     "tail": tail.round(4).tolist()})
     return out
-
-
-def segment_distances(verts: np.ndarray, bones: list[dict]) -> np.ndarray:
-    """(N, B) distance from each vertex to each bone segment."""
-    import numpy as np
-
-    h = np.array([b["head"] for b in bones])
-    t = np.array([b["tail"] for b in bones])
-    d = t - h
-    s = np.clip(np.einsum("nbk,bk->nb", verts[:, None] - h[None], d) / np.maximum((d * d).sum(1), 1e-12), 0, 1)
-    return np.linalg.norm(verts[:, None] - (h[None] + s[..., None] * d[None]), axis=2)
 
 
 def biharmonic_weights(verts: np.ndarray, faces: np.ndarray, bones: list[dict]) -> np.ndarray:

@@ -176,7 +176,7 @@ def load_mapping(path: str | Path) -> dict[str, str | None]:
         elif suffix in (".yaml", ".yml"):
             import yaml
 
-            from tasks.common.joint_tree import check_yaml
+            from tasks.common.char_cfg import check_yaml
 
             check_yaml(text, "retarget", "a bone mapping {target bone: source joint}")
             doc = yaml.safe_load(text)

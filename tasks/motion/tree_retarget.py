@@ -30,6 +30,7 @@ from tasks.motion.kinematics import end_site_positions, forward_kinematics
 from tasks.motion.quaternions import continuous, matrix_to_quat, quat_between, quat_conj, quat_mul, quat_rotate, unit
 from tasks.motion.retarget_solve import Retargeted, pose_target, resample, rig_arrays
 from tasks.motion.skeleton_map import map_skeleton
+from tasks.motion.source_axes import posed_axes
 
 if TYPE_CHECKING:  # pragma: no cover
     import numpy as np
@@ -40,29 +41,6 @@ SPINE_WORDS = ("root", "hip", "torso", "neck")
 
 
 # ----------------------------------------------------------------------------- source axes from the posed skeleton
-
-
-def posed_axes(pts: np.ndarray, hips: int, head: int, lefts: list[int], rights: list[int]) -> np.ndarray:
-    """Rotation M (3, 3): the source's up to +y, its left to +x, its facing to +z, from posed points.
-
-    pts: (J, 3) posed world points of one frame. Up is the signed coordinate axis nearest the
-    hips -> head direction (BVH files are Y- or Z-up); left is the mean of the left - right
-    differences of the given joint pairs (up-legs, then shoulders), across up.
-    """
-    import numpy as np
-
-    d = pts[head] - pts[hips]
-    k = int(np.argmax(np.abs(d)))
-    up = np.eye(3)[k] * (1.0 if d[k] >= 0 else -1.0)
-    lr = np.zeros(3)
-    for a, b in zip(lefts, rights):
-        v = pts[a] - pts[b]
-        lr += v - np.dot(v, up) * up
-    if np.linalg.norm(lr) < 1e-9 * max(float(np.ptp(pts, axis=0).max()), 1e-12):
-        raise InputError("retarget: the source's left and right joints coincide across its up axis in its first "
-                         "frame; cannot tell its facing")
-    lr = unit(lr)
-    return np.stack([lr, up, np.cross(lr, up)])
 
 
 def _turn_y(forward: np.ndarray, goal: np.ndarray) -> np.ndarray:

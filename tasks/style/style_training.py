@@ -310,7 +310,7 @@ def infer(model, x: np.ndarray, batch: int = 2, bf16: bool = False, crop: int | 
     with torch.inference_mode(), torch.autocast(device_type=dev.type, dtype=torch.bfloat16, enabled=bf16):
         for i in range(0, n, max(1, batch)):
             xb = xs[i:i + batch]
-            y0, y1, x0, x1 = _window(xb[:, 3] > 0.5, reach, m)
+            y0, y1, x0, x1 = mask_window(xb[:, 3] > 0.5, reach, m)
             if y1 <= y0:
                 continue  # no mask in these frames: nothing the crop would keep
             win = xb[:, :, y0:y1, x0:x1]
@@ -325,7 +325,7 @@ def infer(model, x: np.ndarray, batch: int = 2, bf16: bool = False, crop: int | 
     return out[0] if single else out
 
 
-def _window(masks: np.ndarray, reach: int | None, m: int) -> tuple[int, int, int, int]:
+def mask_window(masks: np.ndarray, reach: int | None, m: int) -> tuple[int, int, int, int]:
     """Rows y0:y1 and cols x0:x1 of (B, H, W) masks' box grown by `reach` (None: the whole frame), starts on
     the `m` grid; an empty box when `reach` is set and no mask pixel is on."""
     import numpy as np

@@ -151,7 +151,7 @@ def window_passes(model, x: np.ndarray, batch: int = 2, bf16: bool = False, crop
 
     from tasks.common.torch_model import torch_threads
     from tasks.style.style_net import receptive_radius
-    from tasks.style.style_training import _window
+    from tasks.style.style_training import mask_window
 
     nets = {}
     n, _, h, w = x.shape
@@ -162,7 +162,7 @@ def window_passes(model, x: np.ndarray, batch: int = 2, bf16: bool = False, crop
         for i in range(0, n, max(1, batch)):
             xb = x[i:i + batch]
             # the masks' box grown by the net's reach, starting on its 4-pixel grid, cut at the frame's border
-            y0, y1, x0, x1 = _window(xb[:, 3] > 0.5, radius + crop, m)
+            y0, y1, x0, x1 = mask_window(xb[:, 3] > 0.5, radius + crop, m)
             if y1 <= y0:
                 continue
             cut = y0 == 0 or x0 == 0 or y1 == h or x1 == w

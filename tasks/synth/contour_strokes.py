@@ -145,7 +145,7 @@ def _sample_single(rng: np.random.Generator, k: float) -> Style:
     )
 
 
-def _noise(cv2, np, rng, shape: tuple[int, int], cell: float) -> np.ndarray:
+def value_noise(cv2, np, rng, shape: tuple[int, int], cell: float) -> np.ndarray:
     """Smooth (H, W) float32 noise, unit variance, features about `cell` pixels across."""
     h, w = shape
     gh, gw = max(int(h / max(cell, 1.0)) + 2, 2), max(int(w / max(cell, 1.0)) + 2, 2)
@@ -166,7 +166,7 @@ def paper_sheet(rng, style: Style, shape: tuple[int, int]) -> np.ndarray:
     ang = rng.uniform(0, 2 * np.pi)
     light = 1.0 - rng.uniform(0, 0.12) * ((np.cos(ang) * xx + np.sin(ang) * yy) + 0.5)
     light -= rng.uniform(0, 0.1) * ((xx - 0.5) ** 2 + (yy - 0.5) ** 2) * 2
-    light += 0.007 * _noise(cv2, np, rng, shape, 90 * k)
+    light += 0.007 * value_noise(cv2, np, rng, shape, 90 * k)
     grain = rng.normal(0, rng.uniform(0.5, 2.5), shape).astype(np.float32)
     sheet = base[None, None] * light[:, :, None] + grain[:, :, None]
     if style.ruling != "plain":
@@ -201,10 +201,10 @@ def _fill(cv2, np, rng, style: Style, albedo: np.ndarray, silhouette: np.ndarray
         g = cv2.filter2D(g, -1, ker / ker.sum())
         cov = np.clip(rng.uniform(0.7, 0.9) + 0.35 * g / (g.std() + 1e-6), 0.25, 1.0)
     else:
-        cov = np.clip(rng.uniform(0.9, 1.0) + 0.03 * _noise(cv2, np, rng, (h, w), 40 * h / 512), 0, 1)
+        cov = np.clip(rng.uniform(0.9, 1.0) + 0.03 * value_noise(cv2, np, rng, (h, w), 40 * h / 512), 0, 1)
     if style.underfill > 0:
         inside = cv2.distanceTransform(silhouette.astype(np.uint8), cv2.DIST_L2, 3)
-        gap = style.underfill * np.maximum(1.0 + _noise(cv2, np, rng, (h, w), 40 * h / 512), 0.0)
+        gap = style.underfill * np.maximum(1.0 + value_noise(cv2, np, rng, (h, w), 40 * h / 512), 0.0)
         cov = cov * np.clip(inside - gap, 0.0, 1.0)
     return sheet * (1.0 - cov[:, :, None] * (1.0 - a))
 
@@ -233,7 +233,7 @@ def _spill(cv2, np, rng, style: Style, albedo: np.ndarray, silhouette: np.ndarra
     h, w = silhouette.shape
     out, lab = cv2.distanceTransformWithLabels((~silhouette).astype(np.uint8), cv2.DIST_L2, 5,
                                                labelType=cv2.DIST_LABEL_PIXEL)
-    reach = style.spill * np.clip(0.5 + 0.8 * _noise(cv2, np, rng, (h, w), rng.uniform(30, 90) * h / 512), 0.0, 1.0)
+    reach = style.spill * np.clip(0.5 + 0.8 * value_noise(cv2, np, rng, (h, w), rng.uniform(30, 90) * h / 512), 0.0, 1.0)
     band = ~silhouette & (out <= reach)
     src = np.flatnonzero(silhouette)
     near = src[np.clip(lab.reshape(-1) - 1, 0, len(src) - 1)]
@@ -256,12 +256,12 @@ def _retrace(cv2, np, rng, style: Style, edges: np.ndarray, lines: np.ndarray, g
     retraced = np.zeros((h, w), bool)
     for _ in range(style.passes - 1):
         cell = rng.uniform(15, 60) * k  # a re-tracing drifts off and back within a few centimetres
-        dx = style.wobble * _noise(cv2, np, rng, (h, w), style.wobble_cell) + style.sketch * _noise(cv2, np, rng, (h, w), cell)
-        dy = style.wobble * _noise(cv2, np, rng, (h, w), style.wobble_cell) + style.sketch * _noise(cv2, np, rng, (h, w), cell)
+        dx = style.wobble * value_noise(cv2, np, rng, (h, w), style.wobble_cell) + style.sketch * value_noise(cv2, np, rng, (h, w), cell)
+        dy = style.wobble * value_noise(cv2, np, rng, (h, w), style.wobble_cell) + style.sketch * value_noise(cv2, np, rng, (h, w), cell)
         mx, my = gx + dx, gy + dy
         dw = cv2.remap(dist, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        radius = 0.5 * style.width * (1.0 + style.pressure * _noise(cv2, np, rng, (h, w), style.pressure_cell))
-        lift = _noise(cv2, np, rng, (h, w), 2 * style.pressure_cell)
+        radius = 0.5 * style.width * (1.0 + style.pressure * value_noise(cv2, np, rng, (h, w), style.pressure_cell))
+        lift = value_noise(cv2, np, rng, (h, w), 2 * style.pressure_cell)
         radius = np.where(lift > np.quantile(lift, rng.uniform(0.5, 0.95)), 0.0, np.maximum(radius, 0.4))
         sa = np.clip(radius - dw + 0.5, 0.0, 1.0)
         near = np.clip(cv2.remap(lab.astype(np.float32), mx, my, cv2.INTER_NEAREST).astype(np.int64) - 1, 0,
@@ -310,15 +310,15 @@ def stroke_sheet(albedo: np.ndarray, silhouette: np.ndarray, edges: np.ndarray, 
                                                 labelType=cv2.DIST_LABEL_PIXEL)
     # Wobble: sample the distance field at displaced positions, which moves the drawn line smoothly.
     gx, gy = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))
-    dx = style.wobble * _noise(cv2, np, rng, (h, w), style.wobble_cell)
-    dy = style.wobble * _noise(cv2, np, rng, (h, w), style.wobble_cell)
+    dx = style.wobble * value_noise(cv2, np, rng, (h, w), style.wobble_cell)
+    dy = style.wobble * value_noise(cv2, np, rng, (h, w), style.wobble_cell)
     mx, my = gx + dx, gy + dy
     dw = cv2.remap(dist, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     # Pressure: the radius varies smoothly in space, hence along each stroke.
-    radius = 0.5 * style.width * (1.0 + style.pressure * _noise(cv2, np, rng, (h, w), style.pressure_cell))
+    radius = 0.5 * style.width * (1.0 + style.pressure * value_noise(cv2, np, rng, (h, w), style.pressure_cell))
     radius = np.maximum(radius, 0.4)
     if style.gaps > 0:
-        lift = _noise(cv2, np, rng, (h, w), 3 * style.pressure_cell)
+        lift = value_noise(cv2, np, rng, (h, w), 3 * style.pressure_cell)
         radius = np.where(lift > np.quantile(lift, 1 - style.gaps), 0.0, radius)
     shape_a = np.clip(radius - dw + 0.5, 0.0, 1.0)
     foot = shape_a >= 0.5
@@ -328,7 +328,7 @@ def stroke_sheet(albedo: np.ndarray, silhouette: np.ndarray, edges: np.ndarray, 
         shape_a, retraced = _retrace(cv2, np, rng, style, edges, again, gx, gy, shape_a,
                                      (dist, lab) if again is lines else None)
         foot = shape_a >= 0.5
-    op = np.clip(style.opacity * (1.0 + 0.08 * _noise(cv2, np, rng, (h, w), 50 * h / 512)), 0.3, 1.0)
+    op = np.clip(style.opacity * (1.0 + 0.08 * value_noise(cv2, np, rng, (h, w), 50 * h / 512)), 0.3, 1.0)
     if style.medium != "marker":
         grain = rng.random((h, w)).astype(np.float32)
         op = op * np.clip(1.0 - (0.55 if style.medium == "pencil" else 0.4) * grain ** 2, 0, 1)

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-from tasks.synth.pen_lines import _arc, _box, _poly, _region
+from tasks.synth.pen_lines import arc_points, draw_poly, mask_box, part_region
 
 if TYPE_CHECKING:
     import numpy as np
@@ -63,9 +63,9 @@ class _Painter:
     """Paint fills into a float albedo, each clipped to its part, with a child's colouring habits."""
 
     def __init__(self, cv2, np, rng, albedo: np.ndarray, lines: np.ndarray):
-        from tasks.synth.contour_strokes import _noise
+        from tasks.synth.contour_strokes import value_noise
 
-        self.cv2, self.np, self.rng, self.noise = cv2, np, rng, _noise
+        self.cv2, self.np, self.rng, self.noise = cv2, np, rng, value_noise
         self.alb = albedo.astype(np.float32)
         self.lines = lines
         self.k = albedo.shape[0] / 512
@@ -83,7 +83,7 @@ class _Painter:
         h, w = region.shape
         shape = _shape_mask(cv2, np, (h, w), pts)
         if outline:
-            _poly(cv2, np, self.lines, pts, True)
+            draw_poly(cv2, np, self.lines, pts, True)
         area = shape
         edge = edge or ["exact", "exact", "spill", "short"][rng.integers(4)]
         reach = rng.uniform(1.0, 3.0) * max(self.k, 0.5)
@@ -117,7 +117,7 @@ class _Painter:
 
 def _ellipse(cx, cy, rx, ry, n=24):
     """Return `n` points of a closed ellipse."""
-    return _arc(cx, cy, rx, ry, 0, 2 * math.pi * (n - 1) / n, n)
+    return arc_points(cx, cy, rx, ry, 0, 2 * math.pi * (n - 1) / n, n)
 
 
 def _mouth(p: _Painter, cx, my, mw, r, region) -> None:
@@ -153,16 +153,16 @@ def _mouth(p: _Painter, cx, my, mw, r, region) -> None:
         shape = _shape_mask(p.cv2, np, inner.shape, tongue) & inner
         p.fill(tongue, col, inner, outline=False, edge="exact")
         if rng.random() < 0.6 and shape.any():  # its top edge as a pen arc
-            _poly(p.cv2, np, p.lines, _arc(cx, ty, tw, (y1 - y0) * 0.35, 1.1 * math.pi, 1.9 * math.pi, 10))
+            draw_poly(p.cv2, np, p.lines, arc_points(cx, ty, tw, (y1 - y0) * 0.35, 1.1 * math.pi, 1.9 * math.pi, 10))
     if rng.random() < 0.3:  # teeth: a white band along the top, maybe divided
         band = inner.copy()
         band[int(y0 + (y1 - y0) * u(0.2, 0.4)):] = False
         p.fill(_ellipse(cx, y0, mw * 1.2, (y1 - y0) * 0.5), (250, 250, 248), band, outline=False, edge="exact")
         if rng.random() < 0.6:
             dy = y0 + (y1 - y0) * 0.3
-            _poly(p.cv2, np, p.lines, [(cx - mw * 0.85, dy), (cx + mw * 0.85, dy)])
+            draw_poly(p.cv2, np, p.lines, [(cx - mw * 0.85, dy), (cx + mw * 0.85, dy)])
             for t in np.linspace(-0.5, 0.5, int(rng.integers(2, 5))):
-                _poly(p.cv2, np, p.lines, [(cx + mw * t, y0 + 1), (cx + mw * t, dy)])
+                draw_poly(p.cv2, np, p.lines, [(cx + mw * t, y0 + 1), (cx + mw * t, dy)])
 
 
 def _eyes(p: _Painter, cx, ex, ey, er, region) -> None:
@@ -177,7 +177,7 @@ def _eyes(p: _Painter, cx, ex, ey, er, region) -> None:
             if rng.random() < 0.7:
                 p.fill(_ellipse(x, ey, er, ry), (252, 252, 250), region, edge="exact")
             else:
-                _poly(p.cv2, np, p.lines, _ellipse(x, ey, er, ry), True)
+                draw_poly(p.cv2, np, p.lines, _ellipse(x, ey, er, ry), True)
             ir = er * u(0.4, 0.7)
             ix = x + er * u(-0.25, 0.25)
             p.fill(_ellipse(ix, ey, ir, ir * u(0.9, 1.2), 14), iris_col, region, outline=rng.random() < 0.5)
@@ -192,17 +192,17 @@ def _eyes(p: _Painter, cx, ex, ey, er, region) -> None:
                        outline=False, edge="exact")
         if rng.random() < 0.2:  # lashes
             for a in np.linspace(1.2 * math.pi, 1.8 * math.pi, int(rng.integers(3, 6))):
-                _poly(p.cv2, np, p.lines, [(x + er * math.cos(a), ey + ry * math.sin(a)),
+                draw_poly(p.cv2, np, p.lines, [(x + er * math.cos(a), ey + ry * math.sin(a)),
                                            (x + 1.6 * er * math.cos(a), ey + 1.6 * ry * math.sin(a))])
         if rng.random() < 0.25:  # brows
-            _poly(p.cv2, np, p.lines, _arc(x, ey - ry * u(1.6, 2.4), er * u(1.1, 1.8), er * 0.5, 1.15 * math.pi,
+            draw_poly(p.cv2, np, p.lines, arc_points(x, ey - ry * u(1.6, 2.4), er * u(1.1, 1.8), er * 0.5, 1.15 * math.pi,
                                            1.85 * math.pi, 8))
 
 
 def _face(p: _Painter, head: np.ndarray) -> None:
     """Draw filled eyes, nose, cheeks and an open mouth on a head region (each by chance)."""
     cv2, np, rng, u = p.cv2, p.np, p.rng, p.rng.uniform
-    y0, y1, x0, x1, cy, cx = _box(np, head)
+    y0, y1, x0, x1, cy, cx = mask_box(np, head)
     r = 0.5 * min(y1 - y0, x1 - x0)
     region = cv2.erode(head.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
     ex, ey = r * u(0.22, 0.42), cy - r * u(-0.05, 0.3)
@@ -242,7 +242,7 @@ def _symbol(np, kind: int, sx, sy, ss):
 def _torso(p: _Painter, torso: np.ndarray) -> None:
     """Draw pockets, patches, filled symbols and buttons on a torso region (each by chance)."""
     cv2, np, rng, u = p.cv2, p.np, p.rng, p.rng.uniform
-    y0, y1, x0, x1, cy, cx = _box(np, torso)
+    y0, y1, x0, x1, cy, cx = mask_box(np, torso)
     h, w = y1 - y0, x1 - x0
     if min(h, w) < 12:
         return
@@ -257,7 +257,7 @@ def _torso(p: _Painter, torso: np.ndarray) -> None:
                               for a in np.linspace(0.1, math.pi - 0.1, 8)] + box[3:]) if rng.random() < 0.4 else box
             p.fill(_jitter(rng, pts, 0.04 * pw), col, region)
             if rng.random() < 0.4:
-                _poly(cv2, np, p.lines, [(px, py + ph * 0.3), (px + pw, py + ph * 0.3)])
+                draw_poly(cv2, np, p.lines, [(px, py + ph * 0.3), (px + pw, py + ph * 0.3)])
     if rng.random() < 0.25:  # a patch: a slanted quad or blob, maybe with stitches
         sx, sy, ss = cx + w * u(-0.25, 0.25), cy + h * u(-0.25, 0.25), min(w, h) * u(0.1, 0.3)
         a = rng.uniform(0, math.pi / 2)
@@ -267,7 +267,7 @@ def _torso(p: _Painter, torso: np.ndarray) -> None:
         if rng.random() < 0.4:
             for i in range(4):
                 t = a + i * math.pi / 2 + math.pi / 4
-                _poly(cv2, np, p.lines, [(sx + ss * 0.5 * math.cos(t), sy + ss * 0.5 * math.sin(t)),
+                draw_poly(cv2, np, p.lines, [(sx + ss * 0.5 * math.cos(t), sy + ss * 0.5 * math.sin(t)),
                                          (sx + ss * 0.8 * math.cos(t), sy + ss * 0.8 * math.sin(t))])
     if rng.random() < 0.4:  # a filled symbol on the shirt, small to large
         ss = min(w, h) * u(0.08, 0.3)
@@ -291,12 +291,12 @@ def pen_fills(part: np.ndarray, names: dict[int, str], silhouette: np.ndarray, a
     if rng.random() >= amount:
         return lines > 0, albedo, False
     p = _Painter(cv2, np, rng, albedo, lines)
-    head = _region(np, part, names, lambda n: n == "head")
+    head = part_region(np, part, names, lambda n: n == "head")
     face = bool(head.sum() > 150 and 0.5 * min(np.ptp(np.nonzero(head)[0]), np.ptp(np.nonzero(head)[1])) >= 8
                 and rng.random() < 0.85)
     if face:
         _face(p, head)
-    torso = _region(np, part, names, lambda n: n == "torso")
+    torso = part_region(np, part, names, lambda n: n == "torso")
     if torso.sum() > 300 and rng.random() < 0.8:
         _torso(p, torso)
     inner = cv2.erode(silhouette.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0

@@ -19,29 +19,33 @@ if TYPE_CHECKING:
     import numpy as np
 
 
-def _region(np, part, names: dict[int, str], want) -> np.ndarray:
+def part_region(np, part, names: dict[int, str], want) -> np.ndarray:
+    """Mask of the pixels of `part` (label image) whose part name `want(name)` accepts."""
     ids = [i for i, n in names.items() if want(n)]
     return np.isin(part, ids) if ids else np.zeros(part.shape, bool)
 
 
-def _box(np, m):
+def mask_box(np, m):
+    """Box and centre of mask `m`: (y0, y1, x0, x1, y mean, x mean) in pixels."""
     ys, xs = np.nonzero(m)
     return float(ys.min()), float(ys.max()), float(xs.min()), float(xs.max()), float(ys.mean()), float(xs.mean())
 
 
-def _poly(cv2, np, img, pts, closed=False) -> None:
+def draw_poly(cv2, np, img, pts, closed=False) -> None:
+    """Draw a 1-px polyline through sub-pixel `pts` into `img` (255)."""
     p = np.rint(np.asarray(pts, np.float64) * 16).astype(np.int32)[None]
     cv2.polylines(img, p, closed, 255, 1, cv2.LINE_8, shift=4)
 
 
-def _arc(cx, cy, rx, ry, a0, a1, n=16):
+def arc_points(cx, cy, rx, ry, a0, a1, n=16):
+    """Return `n` points of the elliptical arc about (cx, cy), radii (rx, ry), angles a0 to a1 (radians)."""
     return [(cx + rx * math.cos(a0 + (a1 - a0) * i / (n - 1)), cy + ry * math.sin(a0 + (a1 - a0) * i / (n - 1)))
             for i in range(n)]
 
 
 def _face(cv2, np, img, head, rng) -> None:
     """Eyes, eyebrows, nose, mouth (maybe teeth), freckles, whiskers, hair strands on a head region."""
-    y0, y1, x0, x1, cy, cx = _box(np, head)
+    y0, y1, x0, x1, cy, cx = mask_box(np, head)
     r = 0.5 * min(y1 - y0, x1 - x0)
     if r < 6:
         return
@@ -52,68 +56,68 @@ def _face(cv2, np, img, head, rng) -> None:
     for s in (-1, 1):
         x = cx + s * ex
         if kind == "dot":
-            _poly(cv2, np, img, _arc(x, ey, er * 0.4, er * 0.4, 0, 2 * math.pi, 8), True)
+            draw_poly(cv2, np, img, arc_points(x, ey, er * 0.4, er * 0.4, 0, 2 * math.pi, 8), True)
         elif kind == "circle":
-            _poly(cv2, np, img, _arc(x, ey, er, er * u(0.8, 1.3), 0, 2 * math.pi), True)
+            draw_poly(cv2, np, img, arc_points(x, ey, er, er * u(0.8, 1.3), 0, 2 * math.pi), True)
             if rng.random() < 0.6:
-                _poly(cv2, np, img, _arc(x, ey, er * 0.3, er * 0.3, 0, 2 * math.pi, 8), True)
+                draw_poly(cv2, np, img, arc_points(x, ey, er * 0.3, er * 0.3, 0, 2 * math.pi, 8), True)
         elif kind == "arc":
-            _poly(cv2, np, img, _arc(x, ey, er * 1.3, er * 0.9, math.pi, 2 * math.pi) if rng.random() < 0.5
-                  else _arc(x, ey, er * 1.3, er * 0.9, 0, math.pi))
+            draw_poly(cv2, np, img, arc_points(x, ey, er * 1.3, er * 0.9, math.pi, 2 * math.pi) if rng.random() < 0.5
+                  else arc_points(x, ey, er * 1.3, er * 0.9, 0, math.pi))
         elif kind == "line":
-            _poly(cv2, np, img, [(x, ey - er * 1.2), (x, ey + er * 1.2)])
+            draw_poly(cv2, np, img, [(x, ey - er * 1.2), (x, ey + er * 1.2)])
         else:
-            _poly(cv2, np, img, [(x - er, ey - er), (x + er, ey + er)])
-            _poly(cv2, np, img, [(x - er, ey + er), (x + er, ey - er)])
+            draw_poly(cv2, np, img, [(x - er, ey - er), (x + er, ey + er)])
+            draw_poly(cv2, np, img, [(x - er, ey + er), (x + er, ey - er)])
         if rng.random() < 0.35:  # eyebrows
-            _poly(cv2, np, img, _arc(x, ey - er * u(1.8, 3.0), er * u(1.2, 2.0), er * u(0.4, 1.0), 1.15 * math.pi,
+            draw_poly(cv2, np, img, arc_points(x, ey - er * u(1.8, 3.0), er * u(1.2, 2.0), er * u(0.4, 1.0), 1.15 * math.pi,
                                      1.85 * math.pi, 8))
     if rng.random() < 0.6:  # nose
         ny, nh = cy + r * u(-0.05, 0.15), r * u(0.1, 0.25)
         k = rng.integers(4)
         if k == 0:
-            _poly(cv2, np, img, [(cx, ny - nh), (cx, ny + nh)])
+            draw_poly(cv2, np, img, [(cx, ny - nh), (cx, ny + nh)])
         elif k == 1:
-            _poly(cv2, np, img, [(cx, ny - nh), (cx - nh * 0.6, ny + nh), (cx + nh * 0.3, ny + nh)])
+            draw_poly(cv2, np, img, [(cx, ny - nh), (cx - nh * 0.6, ny + nh), (cx + nh * 0.3, ny + nh)])
         elif k == 2:
-            _poly(cv2, np, img, _arc(cx, ny, nh * 0.5, nh * 0.5, 0, 2 * math.pi, 10), True)
+            draw_poly(cv2, np, img, arc_points(cx, ny, nh * 0.5, nh * 0.5, 0, 2 * math.pi, 10), True)
         else:
-            _poly(cv2, np, img, _arc(cx, ny, nh * 0.6, nh * 0.5, 0.1 * math.pi, 0.9 * math.pi, 8))
+            draw_poly(cv2, np, img, arc_points(cx, ny, nh * 0.6, nh * 0.5, 0.1 * math.pi, 0.9 * math.pi, 8))
     my, mw = cy + r * u(0.3, 0.62), r * u(0.2, 0.6)
     smile = r * u(-0.1, 0.3)
     k = rng.integers(5)
     if k <= 1:  # a smile (or frown) arc
-        _poly(cv2, np, img, [(cx + mw * t, my + smile * (1 - t * t)) for t in np.linspace(-1, 1, 16)])
+        draw_poly(cv2, np, img, [(cx + mw * t, my + smile * (1 - t * t)) for t in np.linspace(-1, 1, 16)])
     elif k == 2:  # straight mouth
-        _poly(cv2, np, img, [(cx - mw, my), (cx + mw, my)])
+        draw_poly(cv2, np, img, [(cx - mw, my), (cx + mw, my)])
     else:  # open mouth, maybe with teeth
         top = [(cx + mw * t, my + 0.2 * abs(smile) * (1 - t * t)) for t in np.linspace(-1, 1, 12)]
         bot = [(cx + mw * t, my + (0.3 * r * u(0.4, 1.0) + 0.2 * abs(smile)) * (1 - t * t)) for t in np.linspace(1, -1, 12)]
-        _poly(cv2, np, img, top + bot, True)
+        draw_poly(cv2, np, img, top + bot, True)
         if k == 4:
             dep = 0.3 * r * 0.5
             for t in np.linspace(-0.6, 0.6, int(rng.integers(2, 5))):
-                _poly(cv2, np, img, [(cx + mw * t, my + 0.1 * abs(smile)), (cx + mw * t, my + dep)])
+                draw_poly(cv2, np, img, [(cx + mw * t, my + 0.1 * abs(smile)), (cx + mw * t, my + dep)])
             if rng.random() < 0.5:
-                _poly(cv2, np, img, [(cx - mw * 0.9, my + dep * 0.6), (cx + mw * 0.9, my + dep * 0.6)])
+                draw_poly(cv2, np, img, [(cx - mw * 0.9, my + dep * 0.6), (cx + mw * 0.9, my + dep * 0.6)])
     if rng.random() < 0.2:  # freckles
         for s in (-1, 1):
             for _ in range(int(rng.integers(2, 5))):
                 fx, fy = cx + s * (ex + r * u(-0.1, 0.15)), ey + r * u(0.2, 0.4)
-                _poly(cv2, np, img, [(fx, fy), (fx + 0.5, fy + 0.5)])
+                draw_poly(cv2, np, img, [(fx, fy), (fx + 0.5, fy + 0.5)])
     if rng.random() < 0.2:  # whiskers, may run out to the outline
         for s in (-1, 1):
             for dy in (-0.12, 0.0, 0.12):
-                _poly(cv2, np, img, [(cx + s * r * 0.3, my - r * 0.15), (cx + s * r * u(0.9, 1.3), my - r * (0.15 + dy * 2))])
+                draw_poly(cv2, np, img, [(cx + s * r * 0.3, my - r * 0.15), (cx + s * r * u(0.9, 1.3), my - r * (0.15 + dy * 2))])
     if rng.random() < 0.3:  # hair strands / fringe on the forehead
         for _ in range(int(rng.integers(2, 6))):
             hx = cx + r * u(-0.6, 0.6)
-            _poly(cv2, np, img, [(hx, y0 + r * 0.1), (hx + r * u(-0.15, 0.15), y0 + r * u(0.3, 0.6))])
+            draw_poly(cv2, np, img, [(hx, y0 + r * 0.1), (hx + r * u(-0.15, 0.15), y0 + r * u(0.3, 0.6))])
 
 
 def _clothes(cv2, np, img, torso, rng) -> None:
     """Seams, belts, buttons, pockets, collars, navels and symbols on a torso region."""
-    y0, y1, x0, x1, cy, cx = _box(np, torso)
+    y0, y1, x0, x1, cy, cx = mask_box(np, torso)
     h, w = y1 - y0, x1 - x0
     if min(h, w) < 10:
         return
@@ -121,56 +125,56 @@ def _clothes(cv2, np, img, torso, rng) -> None:
     if rng.random() < 0.3:  # belt: two lines across, running into the outline
         by, bw = y0 + h * u(0.55, 0.85), h * u(0.03, 0.08)
         for yy in (by - bw, by + bw):
-            _poly(cv2, np, img, [(x0 - 5, yy + u(-1, 1)), (x1 + 5, yy + u(-1, 1))])
+            draw_poly(cv2, np, img, [(x0 - 5, yy + u(-1, 1)), (x1 + 5, yy + u(-1, 1))])
         if rng.random() < 0.5:
-            _poly(cv2, np, img, [(cx - bw, by - bw), (cx + bw, by - bw), (cx + bw, by + bw), (cx - bw, by + bw)], True)
+            draw_poly(cv2, np, img, [(cx - bw, by - bw), (cx + bw, by - bw), (cx + bw, by + bw), (cx - bw, by + bw)], True)
     if rng.random() < 0.3:  # buttons
         rb = max(w * u(0.02, 0.05), 1.0)
         for t in np.linspace(0.2, 0.7, int(rng.integers(2, 5))):
-            _poly(cv2, np, img, _arc(cx, y0 + h * t, rb, rb, 0, 2 * math.pi, 10), True)
+            draw_poly(cv2, np, img, arc_points(cx, y0 + h * t, rb, rb, 0, 2 * math.pi, 10), True)
     if rng.random() < 0.25:  # centre seam / zip
-        _poly(cv2, np, img, [(cx + u(-1, 1), y0 + h * u(0.05, 0.2)), (cx + u(-1, 1), y0 + h * u(0.7, 1.0))])
+        draw_poly(cv2, np, img, [(cx + u(-1, 1), y0 + h * u(0.05, 0.2)), (cx + u(-1, 1), y0 + h * u(0.7, 1.0))])
     if rng.random() < 0.2:  # pocket
         px, py, pw = cx + w * u(-0.3, 0.15), cy + h * u(-0.2, 0.2), w * u(0.12, 0.25)
-        _poly(cv2, np, img, [(px, py), (px, py + pw), (px + pw, py + pw), (px + pw, py)])
+        draw_poly(cv2, np, img, [(px, py), (px, py + pw), (px + pw, py + pw), (px + pw, py)])
     if rng.random() < 0.2:  # collar vee
-        _poly(cv2, np, img, [(cx - w * 0.15, y0 + 1), (cx, y0 + h * u(0.1, 0.25)), (cx + w * 0.15, y0 + 1)])
+        draw_poly(cv2, np, img, [(cx - w * 0.15, y0 + 1), (cx, y0 + h * u(0.1, 0.25)), (cx + w * 0.15, y0 + 1)])
     if rng.random() < 0.2:  # navel / nipples
-        _poly(cv2, np, img, _arc(cx, cy + h * 0.15, 1.5, 1.5, 0, 2 * math.pi, 8), True)
+        draw_poly(cv2, np, img, arc_points(cx, cy + h * 0.15, 1.5, 1.5, 0, 2 * math.pi, 8), True)
         if rng.random() < 0.5:
             for s in (-1, 1):
-                _poly(cv2, np, img, _arc(cx + s * w * 0.2, y0 + h * 0.3, 2, 1.5, 0, math.pi, 6))
+                draw_poly(cv2, np, img, arc_points(cx + s * w * 0.2, y0 + h * 0.3, 2, 1.5, 0, math.pi, 6))
     if rng.random() < 0.25:  # a symbol on the shirt: star, heart, circle, zigzag, letter
         sx, sy, ss = cx + w * u(-0.1, 0.1), y0 + h * u(0.3, 0.5), min(w, h) * u(0.1, 0.22)
         k = rng.integers(5)
         if k == 0:
             pts = [(sx + ss * math.sin(i * 4 * math.pi / 5), sy - ss * math.cos(i * 4 * math.pi / 5)) for i in range(5)]
-            _poly(cv2, np, img, pts, True)
+            draw_poly(cv2, np, img, pts, True)
         elif k == 1:
             pts = [(sx + ss * 16 * math.sin(t) ** 3 / 16, sy - ss * (13 * math.cos(t) - 5 * math.cos(2 * t)
                     - 2 * math.cos(3 * t) - math.cos(4 * t)) / 16) for t in np.linspace(0, 2 * math.pi, 24)]
-            _poly(cv2, np, img, pts, True)
+            draw_poly(cv2, np, img, pts, True)
         elif k == 2:
-            _poly(cv2, np, img, _arc(sx, sy, ss, ss, 0, 2 * math.pi), True)
+            draw_poly(cv2, np, img, arc_points(sx, sy, ss, ss, 0, 2 * math.pi), True)
         elif k == 3:
-            _poly(cv2, np, img, [(sx - ss + i * ss / 3, sy + (ss / 2 if i % 2 else -ss / 2)) for i in range(7)])
+            draw_poly(cv2, np, img, [(sx - ss + i * ss / 3, sy + (ss / 2 if i % 2 else -ss / 2)) for i in range(7)])
         else:
-            _poly(cv2, np, img, [(sx - ss / 2, sy + ss), (sx, sy - ss), (sx + ss / 2, sy + ss)])
-            _poly(cv2, np, img, [(sx - ss / 4, sy), (sx + ss / 4, sy)])
+            draw_poly(cv2, np, img, [(sx - ss / 2, sy + ss), (sx, sy - ss), (sx + ss / 2, sy + ss)])
+            draw_poly(cv2, np, img, [(sx - ss / 4, sy), (sx + ss / 4, sy)])
 
 
 def _skirt(cv2, np, img, skirt, rng) -> None:
     """A hem line near the bottom and pleats of a skirt region."""
-    y0, y1, x0, x1, _, cx = _box(np, skirt)
+    y0, y1, x0, x1, _, cx = mask_box(np, skirt)
     h, w = y1 - y0, x1 - x0
     if min(h, w) < 10:
         return
     if rng.random() < 0.5:
         hy = y1 - h * rng.uniform(0.08, 0.25)
-        _poly(cv2, np, img, [(x, hy + 1.5 * math.sin(x / 7)) for x in np.linspace(x0 - 5, x1 + 5, 24)])
+        draw_poly(cv2, np, img, [(x, hy + 1.5 * math.sin(x / 7)) for x in np.linspace(x0 - 5, x1 + 5, 24)])
     if rng.random() < 0.5:
         for t in np.linspace(-0.35, 0.35, int(rng.integers(2, 6))):
-            _poly(cv2, np, img, [(cx + t * w * 0.4, y0 + h * 0.25), (cx + t * w * 1.0, y1 - 2)])
+            draw_poly(cv2, np, img, [(cx + t * w * 0.4, y0 + h * 0.25), (cx + t * w * 1.0, y1 - 2)])
 
 
 def _limbs(cv2, np, img, limb, rng) -> None:
@@ -190,7 +194,7 @@ def _limbs(cv2, np, img, limb, rng) -> None:
         if thick < 8:
             continue
         at = mu + axis * (t.max() if rng.random() < 0.5 else t.min()) * rng.uniform(0.5, 0.8)
-        _poly(cv2, np, img, [at - across * thick, at + across * thick])
+        draw_poly(cv2, np, img, [at - across * thick, at + across * thick])
 
 
 def pen_lines(part: np.ndarray, names: dict[int, str], silhouette: np.ndarray, rng: np.random.Generator,
@@ -203,16 +207,16 @@ def pen_lines(part: np.ndarray, names: dict[int, str], silhouette: np.ndarray, r
     img = np.zeros(part.shape, np.uint8)
     if rng.random() >= amount:
         return img > 0
-    head = _region(np, part, names, lambda n: n == "head")
+    head = part_region(np, part, names, lambda n: n == "head")
     if head.sum() > 150 and rng.random() < 0.9 and face:
         _face(cv2, np, img, head, rng)
-    torso = _region(np, part, names, lambda n: n == "torso")
+    torso = part_region(np, part, names, lambda n: n == "torso")
     if torso.sum() > 300:
         _clothes(cv2, np, img, torso, rng)
-    skirt = _region(np, part, names, lambda n: n == "skirt")
+    skirt = part_region(np, part, names, lambda n: n == "skirt")
     if skirt.sum() > 300:
         _skirt(cv2, np, img, skirt, rng)
-    limb = _region(np, part, names, lambda n: n.endswith("_arm") or n.endswith("_leg"))
+    limb = part_region(np, part, names, lambda n: n.endswith("_arm") or n.endswith("_leg"))
     if limb.any():
         _limbs(cv2, np, img, limb, rng)
     inner = cv2.erode(silhouette.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
