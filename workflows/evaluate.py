@@ -12,7 +12,7 @@ from typing import Any
 
 from spinup import runs
 from store import Store
-from workflows.eval_runs import DEMO_JOB, make_all, read_json, run_workflow
+from workflows.eval_runs import DEMO_JOB, make_all, read_json, run_workflow, write_sheet
 
 
 def geometry(store: Store, executor, on_event, *, seeds: str) -> dict[str, Any]:
@@ -130,19 +130,17 @@ def motion(store: Store, executor, on_event, *, job: Path | None, sheet: Path | 
         params = {**loaded.job.params, "retarget": {**loaded.job.params.get("retarget", {}), "fps": sheet_fps}}
         clips = runs.load(loaded.job.path, (), until="render", params=params, cameras=[Camera(name="front")])
         done = make_all(store, executor, on_event, clips)
-        doc["sheet"] = str(write_sheet(store, done, sheet))
+        doc["sheet"] = str(write_sheet(sheet, clip_sheet(store, done)))
     return doc
 
 
-def write_sheet(store: Store, done: dict, path: Path, thumb: int = 128, per_clip: int = 4) -> Path:
-    """Compose a contact sheet of `per_clip` evenly spaced frames of every rendered clip."""
+def clip_sheet(store: Store, done: dict, thumb: int = 128, per_clip: int = 4):
+    """Compose an (H, W, 3) uint8 RGB contact sheet of `per_clip` evenly spaced frames of every rendered clip."""
     import tempfile
 
     import numpy as np
 
-    from store.outfiles import copy_file
     from tasks.common.frames import on_white, read_frame, read_index
-    from tasks.common.raster import write_png
 
     clips: dict[str, dict[str, Any]] = {}
     for o in done.values():
@@ -161,12 +159,8 @@ def write_sheet(store: Store, done: dict, path: Path, thumb: int = 128, per_clip
                 for i in np.linspace(0, n - 1, per_clip).round().astype(int):
                     cells.append(_thumb(on_white(read_frame(d, int(i))), thumb))
             rows.append(np.concatenate(cells, 1))
-        width = max(r.shape[1] for r in rows)
-        sheet = np.concatenate([np.pad(r, ((0, 0), (0, width - r.shape[1]), (0, 0)), constant_values=255) for r in rows])
-        write_png(Path(tmp) / "sheet.png", sheet)  # the deterministic encoder, then the one outside writer
-        path.parent.mkdir(parents=True, exist_ok=True)
-        copy_file(Path(tmp) / "sheet.png", path)
-    return path
+    width = max(r.shape[1] for r in rows)
+    return np.concatenate([np.pad(r, ((0, 0), (0, width - r.shape[1]), (0, 0)), constant_values=255) for r in rows])
 
 
 def _thumb(img, side: int):

@@ -5,14 +5,13 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from spinup.errors import SpinupError
 from store import Store
 from tasks.evaluation.eval_prepare import SEG_METHODS as SEG
 
 
 def prepare(store: Store, executor, on_event, *, seeds: str, sheet: Path | None = None) -> dict[str, Any]:
     """Score segmentation and joints on held-out synthetic photos and the bundled real drawings."""
-    from workflows.eval_runs import read_json, run_workflow
+    from workflows.eval_runs import read_json, run_workflow, write_sheet
 
     done = run_workflow(store, executor, on_event, "workflows.prepare_eval", {"seeds": seeds}, None)
     doc: dict[str, Any] = {"seeds": seeds, "synthetic": None, "faint": None, "real": {}}
@@ -29,12 +28,12 @@ def prepare(store: Store, executor, on_event, *, seeds: str, sheet: Path | None 
             pictures[o.node.target] = store.objects.read_bytes(o.outputs["entries"]["picture.png"]["digest"])
     doc["real"] = dict(sorted(doc["real"].items()))
     if sheet is not None:
-        write_sheet(sheet, pictures)
+        write_sheet(sheet, prepare_sheet(pictures))
     return doc
 
 
-def write_sheet(path: Path, pictures: dict[str, bytes]) -> None:
-    """Write the synthetic contact sheet with a last row of the real drawings' pictures under it."""
+def prepare_sheet(pictures: dict[str, bytes]):
+    """Compose the synthetic contact sheet with a last row of the real drawings' pictures under it, (H, W, 3) RGB."""
     import cv2
     import numpy as np
 
@@ -48,13 +47,7 @@ def write_sheet(path: Path, pictures: dict[str, bytes]) -> None:
         syn = np.concatenate([syn, faint[:, : syn.shape[1]]], 0)
     real = contact_sheet([(name, decode(b)[:, :, ::-1]) for name, b in sorted(pictures.items())])[:, :, ::-1]
     real = np.pad(real, ((8, 0), (0, max(0, syn.shape[1] - real.shape[1])), (0, 0)), constant_values=255)
-    from store.outfiles import write_file
-
-    ok, buf = cv2.imencode(path.suffix or ".png", np.concatenate([syn, real[:, : syn.shape[1]]], 0))
-    if not ok:
-        raise SpinupError(f"--sheet {path}: cannot encode a {path.suffix!r} image; expected .png or .jpg")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    write_file(path, buf.tobytes())
+    return np.ascontiguousarray(np.concatenate([syn, real[:, : syn.shape[1]]], 0)[:, :, ::-1])
 
 
 def _line(label: str, r: dict[str, Any], iou: str) -> str:

@@ -114,7 +114,7 @@ def novel(store, executor, on_event, *, job: Path | None, seeds: str | None, she
 
     from spinup import runs
     from spinup.job import load_job
-    from workflows.eval_runs import make_all, read_json
+    from workflows.eval_runs import make_all, read_json, write_sheet
 
     t0 = time.monotonic()
     path = Path(job or JOB)
@@ -137,16 +137,8 @@ def novel(store, executor, on_event, *, job: Path | None, seeds: str | None, she
         import numpy as np
 
         png = store.objects.read_bytes(o.outputs["entries"]["sheet.png"]["digest"])
-        img = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR)
-        from spinup.errors import SpinupError
-        from store.outfiles import write_file
-
-        ok, buf = cv2.imencode(sheet.suffix or ".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, 88])
-        if not ok:
-            raise SpinupError(f"--sheet {sheet}: cannot encode a {sheet.suffix!r} image; expected .jpg or .png")
-        sheet.parent.mkdir(parents=True, exist_ok=True)
-        write_file(sheet, buf.tobytes())
-        doc["sheet"] = str(sheet)
+        rgb = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR)[:, :, ::-1]
+        doc["sheet"] = str(write_sheet(sheet, rgb, default=".jpg", jpeg_quality=88))
     return doc
 
 

@@ -46,8 +46,10 @@ def pixel_to_world(cr: np.ndarray, side: int) -> np.ndarray:
     return np.stack([cr[:, 0] + 0.5, side - cr[:, 1] - 0.5], axis=1)
 
 
-def write_ply(path: Path, verts: np.ndarray, faces: np.ndarray, colors: np.ndarray | None = None) -> None:
-    """Write (N, 3) float vertices, (M, 3) int faces and optional (N, 3) uint8 sRGB colours as binary PLY."""
+def write_ply(path: Path, verts: np.ndarray, faces: np.ndarray, colors: np.ndarray | None = None,
+              comment: str | None = None) -> None:
+    """Write (N, 3) float vertices, (M, 3) int faces and optional (N, 3) uint8 sRGB colours as binary PLY,
+    with an optional one-line header `comment`."""
     import numpy as np
 
     verts, faces = np.asarray(verts), np.asarray(faces)
@@ -67,7 +69,8 @@ def write_ply(path: Path, verts: np.ndarray, faces: np.ndarray, colors: np.ndarr
     frec = np.empty(len(faces), dtype=[("n", "u1"), ("i", "<i4", (3,))])
     frec["n"] = 3
     frec["i"] = faces
-    header = "\n".join(["ply", "format binary_little_endian 1.0", f"element vertex {len(verts)}", *props,
+    header = "\n".join(["ply", "format binary_little_endian 1.0", *([f"comment {comment}"] if comment else []),
+                        f"element vertex {len(verts)}", *props,
                         f"element face {len(faces)}", "property list uchar int vertex_indices", "end_header"])
     Path(path).write_bytes(header.encode("ascii") + b"\n" + vrec.tobytes() + frec.tobytes())
 

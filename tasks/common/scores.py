@@ -25,6 +25,14 @@ def confusion(pred: np.ndarray, truth: np.ndarray) -> tuple[int, int, int]:
     return tp, int(np.count_nonzero(pred)) - tp, int(np.count_nonzero(truth)) - tp
 
 
+def iou(a: np.ndarray, b: np.ndarray) -> float:
+    """Intersection over union of two (H, W) bool masks (1 for two empty ones)."""
+    import numpy as np
+
+    union = int(np.count_nonzero(a | b))
+    return float(np.count_nonzero(a & b) / union) if union else 1.0
+
+
 def scores(tp: int, fp: int, fn: int) -> dict[str, float]:
     """Precision, recall, F1 and IoU from counts; an empty prediction of an empty label scores 1 on all four."""
     def ratio(num: int, den: int) -> float:

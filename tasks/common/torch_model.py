@@ -61,6 +61,11 @@ def load_network(path: Path, role: str, fmt: str, what: str, expected: str, buil
     return model, doc
 
 
+def n_parameters(model) -> int:
+    """Count the model's trainable parameters."""
+    return sum(p.numel() for p in model.parameters() if p.requires_grad)
+
+
 def fold_batch_norms(model, convs: tuple[type, ...] = ()):
     """Fold each conv → BatchNorm2d pair of an nn.Sequential in `model` into the conv; returns it in eval mode.
 

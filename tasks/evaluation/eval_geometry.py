@@ -43,10 +43,10 @@ def score_sample(sample: Path, work: Path, theta2: float = 6.0) -> dict:
     import cv2
 
     from tasks.common.mesh_io import read_ply
+    from tasks.common.scores import iou
     from tasks.evaluation.geometry_metrics import (
         chamfer,
         front_silhouette,
-        iou,
         thickness_error,
         thickness_map,
         thin_parts,

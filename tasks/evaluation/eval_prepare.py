@@ -42,9 +42,10 @@ def score_case(rgb: np.ndarray, truth: np.ndarray, joints: np.ndarray, paper: np
 
     from spinup.errors import InputError
     from tasks.common.raster import resize_mask
+    from tasks.common.scores import iou
     from tasks.common.shipped import shipped
     from tasks.evaluation.joint_scores import mean_error, pck
-    from tasks.evaluation.prepare_scores import iou, paper_pixels, paper_ring_share
+    from tasks.evaluation.prepare_scores import paper_pixels, paper_ring_share
     from tasks.image.ink import snap_edge
     from tasks.image.keypoint_net import estimate
     from tasks.image.prepare import PrepareParams, choose_mask, prepare_arrays

@@ -69,7 +69,8 @@ def score_photo(rgb: np.ndarray, truth: np.ndarray, paper: np.ndarray | None, we
     (H, W, 3) photo with its (H, W) bool true mask; `paper`: (H, W) bool known paper (None: measured from
     the photo around `truth`). Returns the row and the working-size masks."""
     from tasks.common.raster import resize_mask
-    from tasks.evaluation.prepare_scores import iou, paper_pixels, paper_ring_share
+    from tasks.common.scores import iou
+    from tasks.evaluation.prepare_scores import paper_pixels, paper_ring_share
     from tasks.image.ink import snap_edge
     from tasks.image.segment import segment, shrink
     from tasks.image.segment_net import WORK_SIZE, choose, segment_net

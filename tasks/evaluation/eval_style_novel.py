@@ -49,15 +49,8 @@ def score_view(view: Path, frames: Path, stylized: Path, tol: float) -> tuple[di
     """Score one view; return its scores and the (R, R, 3) uint8 target, F, F + edges, O in the view's frame."""
     from tasks.common.frames import on_white, read_frame
     from tasks.common.raster import read_mask
-    from tasks.evaluation.novel_scores import (
-        STROKE_WINDOW,
-        fit_similarity,
-        iou,
-        stroke_f1,
-        stroke_pixels,
-        view_scores,
-        warp,
-    )
+    from tasks.common.scores import iou
+    from tasks.evaluation.novel_scores import STROKE_WINDOW, fit_similarity, stroke_f1, stroke_pixels, view_scores, warp
     from tasks.evaluation.style_scores import dark_edges
 
     target = _read_rgb(view / "drawing.png")

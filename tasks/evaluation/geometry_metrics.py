@@ -70,12 +70,6 @@ def front_silhouette(verts: np.ndarray, faces: np.ndarray, side: int) -> np.ndar
     return fid >= 0
 
 
-def iou(a: np.ndarray, b: np.ndarray) -> float:
-    """Intersection over union of two (H, W) bool masks (1.0 when both are empty)."""
-    union = int((a | b).sum())
-    return float((a & b).sum() / union) if union else 1.0
-
-
 def thickness_map(verts: np.ndarray, faces: np.ndarray, side: int) -> np.ndarray:
     """Front-to-back extent of the mesh per pixel, (side, side) float64 pixels, NaN where absent."""
     zf, zb = depth_maps(verts, faces, side)

@@ -68,14 +68,6 @@ def warp(img: np.ndarray, sim: Similarity, shape: tuple[int, int], fill: int = 2
     return cv2.warpAffine(src, m, shape[::-1], flags=cv2.INTER_LINEAR, borderValue=border)
 
 
-def iou(a: np.ndarray, b: np.ndarray) -> float:
-    """Intersection over union of two (H, W) bool masks (1 for two empty ones)."""
-    import numpy as np
-
-    union = int(np.count_nonzero(a | b))
-    return float(np.count_nonzero(a & b) / union) if union else 1.0
-
-
 def stroke_pixels(rgb: np.ndarray, region: np.ndarray, window: int = STROKE_WINDOW) -> np.ndarray:
     """Dark stroke pixels of an (H, W, 3) uint8 image inside (H, W) bool `region`: luminance (BT.601)
     at least STROKE_DROP levels and at most STROKE_RATIO x below its `window`-pixel median; (H, W) bool."""

@@ -1,4 +1,4 @@
-"""Score a segmentation against ground truth: mask IoU and the paper on the mask's rim.
+"""Score a segmentation against ground truth: the paper on the mask's rim (mask IoU: tasks.common.scores.iou).
 
 Used by `spinup eval prepare` (tasks.evaluation.eval_prepare; joints: tasks.evaluation.joint_scores). On synthetic photos the paper is
 known exactly (everything outside the true mask); on real photos a pixel is paper when it is less
@@ -16,12 +16,6 @@ if TYPE_CHECKING:
 PAPER_CONTRAST = 15.0
 # The rim whose paper share is reported: this many pixels inside the mask's edge.
 RING = 2
-
-
-def iou(a: np.ndarray, b: np.ndarray) -> float:
-    """Intersection over union of two (H, W) bool masks (1.0 when both are empty)."""
-    union = int((a | b).sum())
-    return float((a & b).sum() / union) if union else 1.0
 
 
 def ring(mask: np.ndarray, width: int = RING) -> np.ndarray:

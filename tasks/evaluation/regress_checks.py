@@ -71,7 +71,8 @@ def check_mesh(ctx: TaskContext, params: CheckParams, prepared: Path, mesh: Path
     """Topology of the coloured mesh and its front silhouette against the drawing's mask."""
     from tasks.common.mesh_io import read_ply
     from tasks.common.raster import read_prepared
-    from tasks.evaluation.geometry_metrics import front_silhouette, iou, topology
+    from tasks.common.scores import iou
+    from tasks.evaluation.geometry_metrics import front_silhouette, topology
 
     _, mask = read_prepared(prepared)
     v, f, _ = read_ply(Path(mesh) / "mesh.ply")

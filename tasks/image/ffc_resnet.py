@@ -151,11 +151,6 @@ def build(**config: Any):  # -> torch.nn.Module
     return model
 
 
-def n_parameters(model) -> int:
-    """Count the model's trainable parameters."""
-    return sum(p.numel() for p in model.parameters() if p.requires_grad)
-
-
 def fuse_for_inference(model):
     """Fold every Conv→BN pair of `model` (set to eval) into the conv; BN after a sum of convs stays. Returns it."""
     from tasks.common.torch_model import fold_batch_norms

@@ -176,7 +176,8 @@ def train_contour(ctx: TaskContext, params: TrainContourParams, data: Path, init
     import numpy as np
     import torch
 
-    from tasks.image.ffc_resnet import build, n_parameters
+    from tasks.common.torch_model import n_parameters
+    from tasks.image.ffc_resnet import build
 
     t_start = time.perf_counter()
     data = Path(data)

@@ -367,11 +367,6 @@ def perceptual_features(kind: str, seed: int = 0, state: dict | None = None):  #
     raise ValueError(f"unknown perceptual kind {kind!r}")
 
 
-def n_parameters(model) -> int:
-    """Count the model's trainable parameters."""
-    return sum(p.numel() for p in model.parameters() if p.requires_grad)
-
-
 def fuse_for_inference(model):
     """Fold each eval-mode (conv or RIC conv) → batch norm pair of `model` into the conv; returns it in eval mode."""
     from tasks.common.torch_model import fold_batch_norms

@@ -140,8 +140,8 @@ def train_patches(net_config: dict, x: np.ndarray, y: np.ndarray, centres: np.nd
     import numpy as np
     import torch
 
-    from tasks.common.torch_model import torch_threads
-    from tasks.style.style_net import build, discriminator, n_parameters, perceptual_features, pick_device
+    from tasks.common.torch_model import n_parameters, torch_threads
+    from tasks.style.style_net import build, discriminator, perceptual_features, pick_device
 
     s = {**TRAIN_DEFAULTS, **settings}
     unknown = set(settings) - set(TRAIN_DEFAULTS)

@@ -293,24 +293,6 @@ def mesh(prims: list[Prim], fit: Fit, resolution: int = 128) -> tuple[np.ndarray
     return fit.to_frame(verts).astype(np.float32), faces.astype(np.int32), rgb
 
 
-def write_ply(path, verts: np.ndarray, faces: np.ndarray, colors: np.ndarray) -> None:
-    """Write a binary little-endian PLY of (V, 3) float32 vertices, (V, 3) uint8 colours, (F, 3) faces."""
-    import numpy as np
-
-    head = (f"ply\nformat binary_little_endian 1.0\ncomment spinup synth_bipeds; frame: x right, y up, z to camera, "
-            f"unit = front image side\nelement vertex {len(verts)}\nproperty float x\nproperty float y\n"
-            f"property float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n"
-            f"element face {len(faces)}\nproperty list uchar int vertex_indices\nend_header\n")
-    v = np.zeros(len(verts), [("p", "<f4", 3), ("c", "u1", 3)])
-    v["p"], v["c"] = verts, colors
-    f = np.zeros(len(faces), [("n", "u1"), ("i", "<i4", 3)])
-    f["n"], f["i"] = 3, faces
-    with open(path, "wb") as fh:
-        fh.write(head.encode("ascii"))
-        fh.write(v.tobytes())
-        fh.write(f.tobytes())
-
-
 def view_meta(fit: Fit, resolution: int) -> dict[str, Any]:
     """Describe a view's window for meta.json."""
     return {"center_world": [round(fit.cx, 9), round(fit.cy, 9), round(fit.cz, 9)], "side_world": round(fit.side, 9),

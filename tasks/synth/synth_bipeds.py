@@ -44,6 +44,7 @@ if TYPE_CHECKING:
 
 VIEWS = (("az045", "front", 45.0), ("az090", "front", 90.0), ("az180", "front", 180.0),
          ("pose_arms_up", "arms_up", 0.0), ("pose_step", "step", 0.0))
+MESH_FRAME = "spinup synth_bipeds; frame: x right, y up, z to camera, unit = front image side"  # mesh.ply's comment
 
 
 class SynthBipedsParams(Params):
@@ -140,10 +141,11 @@ def synth_one(out: Path, seed: int, p: SynthBipedsParams) -> None:
     """Write every file of character `seed` into directory `out`."""
     import numpy as np
 
+    from tasks.common.mesh_io import write_ply
     from tasks.synth.biped_model import primitives
     from tasks.synth.biped_spec import sample_character, sample_occlusion
     from tasks.synth.contour_strokes import sample_style
-    from tasks.synth.sdf_render import mesh, view_meta, write_ply
+    from tasks.synth.sdf_render import mesh, view_meta
 
     out.mkdir(parents=True, exist_ok=True)
     R = p.resolution
@@ -189,7 +191,7 @@ def synth_one(out: Path, seed: int, p: SynthBipedsParams) -> None:
             meta["views"][name] = vm
     if p.mesh:
         verts, faces, cols = mesh(prims, view.fit, p.mesh_resolution)
-        write_ply(out / "mesh.ply", verts, faces, cols)
+        write_ply(out / "mesh.ply", verts, faces, cols, comment=MESH_FRAME)
         meta["mesh"] = {"vertices": int(len(verts)), "faces": int(len(faces)), "grid": p.mesh_resolution}
     (out / "meta.json").write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n", encoding="utf-8")
 

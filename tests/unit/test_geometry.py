@@ -14,7 +14,8 @@ from spinup.task import TaskContext
 from tasks.common.mesh_io import read_glb, read_ply, write_glb, write_ply
 from tasks.common.mesh_raster import front_screen, rasterize
 from tasks.common.raster import write_png
-from tasks.evaluation.geometry_metrics import chamfer, front_silhouette, iou, thickness_map, topology
+from tasks.common.scores import iou
+from tasks.evaluation.geometry_metrics import chamfer, front_silhouette, thickness_map, topology
 from tasks.shape.coarse_shape import CoarseShapeParams, coarse_shape, suppress_details
 from tasks.shape.colorize import ColorizeParams, colorize, vertex_colors
 from tasks.shape.cut import CutParams, cut, cut_field, extract_surface
@@ -288,6 +289,10 @@ def test_ply_roundtrip_and_rasteriser_coverage(tmp_path: Path) -> None:
     write_ply(tmp_path / "m.ply", v, f, c)
     v2, f2, c2 = read_ply(tmp_path / "m.ply")
     assert np.array_equal(v2, v) and np.array_equal(f2, f) and np.array_equal(c2, c)
+    write_ply(tmp_path / "c.ply", v, f, c, comment="frame: x right")  # synth_bipeds names its frame
+    head = (tmp_path / "c.ply").read_bytes().split(b"end_header")[0]
+    assert head.startswith(b"ply\nformat binary_little_endian 1.0\ncomment frame: x right\nelement vertex 4\n")
+    assert all(np.array_equal(a, b) for a, b in zip(read_ply(tmp_path / "c.ply"), (v, f, c)))
     fid, depth, _ = rasterize(v, f, 16, 16)
     assert (fid >= 0).sum() == 121  # pixel centres 0..10 inclusive: shared diagonal leaves no crack
     assert depth[5, 5] == pytest.approx(0.5)

@@ -14,7 +14,8 @@ from spinup.errors import InputError
 from spinup.task import TaskContext
 from tasks.common.joints import JOINT_NAMES
 from tasks.common.raster import read_mask, read_rgba, resize_mask
-from tasks.evaluation.prepare_scores import iou, paper_pixels, paper_ring_share
+from tasks.common.scores import iou
+from tasks.evaluation.prepare_scores import paper_pixels, paper_ring_share
 from tasks.image.ink import snap_edge
 from tasks.image.joint_estimate import estimate_joints
 from tasks.image.prepare import PrepareParams, prepare, prepare_arrays

@@ -12,7 +12,8 @@ import pytest
 from spinup.errors import InputError
 from spinup.task import TaskContext
 from tasks.common.raster import write_png
-from tasks.evaluation.prepare_scores import iou, paper_ring_share
+from tasks.common.scores import iou
+from tasks.evaluation.prepare_scores import paper_ring_share
 from tasks.image.prepare import PrepareParams, prepare
 from tasks.image.segment import segment, segment_flood
 

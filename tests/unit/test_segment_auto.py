@@ -12,7 +12,7 @@ import pytest
 from spinup.errors import InputError
 from spinup.task import TaskContext
 from tasks.common.raster import write_png
-from tasks.evaluation.prepare_scores import iou
+from tasks.common.scores import iou
 from tasks.image.prepare import PrepareParams, prepare
 from tasks.image.segment import segment
 from tasks.image.segment_auto import segment_auto, silly

@@ -139,7 +139,7 @@ def test_shipped_weights_size_and_digest() -> None:
 
 def test_shipped_net_on_a_bundled_drawing() -> None:
     from tasks.common.raster import read_gray, read_rgba
-    from tasks.evaluation.prepare_scores import iou
+    from tasks.common.scores import iou
     from tasks.image.segment_net import segment_net
 
     rgb, _ = read_rgba(CHAR1 / "texture.png", "texture")

@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from tasks.evaluation.novel_scores import Similarity, fit_similarity, iou, stroke_f1, stroke_pixels, view_scores, warp
+from tasks.common.scores import iou
+from tasks.evaluation.novel_scores import Similarity, fit_similarity, stroke_f1, stroke_pixels, view_scores, warp
 from tasks.evaluation.style_scores import dark_edges
 
 
