@@ -7,7 +7,8 @@ the evaluation tasks, so a training log and `spinup eval` report the same number
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Iterable
+from collections.abc import Iterable
+from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     import numpy as np
@@ -22,6 +23,14 @@ def confusion(pred: np.ndarray, truth: np.ndarray) -> tuple[int, int, int]:
         raise ValueError(f"prediction is {pred.shape} but the label is {truth.shape}")
     tp = int(np.count_nonzero(pred & truth))
     return tp, int(np.count_nonzero(pred)) - tp, int(np.count_nonzero(truth)) - tp
+
+
+def iou(a: np.ndarray, b: np.ndarray) -> float:
+    """Intersection over union of two (H, W) bool masks (1 for two empty ones)."""
+    import numpy as np
+
+    union = int(np.count_nonzero(a | b))
+    return float(np.count_nonzero(a & b) / union) if union else 1.0
 
 
 def scores(tp: int, fp: int, fn: int) -> dict[str, float]:

@@ -8,8 +8,9 @@ what was seen, what was expected.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from spinup.errors import InputError
 
@@ -58,6 +59,11 @@ def load_network(path: Path, role: str, fmt: str, what: str, expected: str, buil
         why = str(e).replace("\n", " ")[:160]
         raise InputError(f"{role}: {path} does not match its config ({why}); {expected}") from None
     return model, doc
+
+
+def n_parameters(model) -> int:
+    """Count the model's trainable parameters."""
+    return sum(p.numel() for p in model.parameters() if p.requires_grad)
 
 
 def fold_batch_norms(model, convs: tuple[type, ...] = ()):

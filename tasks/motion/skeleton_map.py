@@ -12,9 +12,10 @@ mapping file (TOML/JSON/YAML, ``load_mapping``).
 from __future__ import annotations
 
 import re
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Mapping, Sequence
+from typing import TYPE_CHECKING
 
 from spinup.errors import InputError, shown
 
@@ -175,7 +176,7 @@ def load_mapping(path: str | Path) -> dict[str, str | None]:
         elif suffix in (".yaml", ".yml"):
             import yaml
 
-            from tasks.common.joint_tree import check_yaml
+            from tasks.common.char_cfg import check_yaml
 
             check_yaml(text, "retarget", "a bone mapping {target bone: source joint}")
             doc = yaml.safe_load(text)
@@ -275,7 +276,7 @@ def _preferred_child(names: Sequence[str], children: list[int]) -> int:
 
 
 def source_ends(names: Sequence[str], parents: Sequence[int], end_parents: Sequence[int],
-                rest: "np.ndarray", rest_ends: "np.ndarray", index: Mapping[str, int]) -> dict[str, int]:
+                rest: np.ndarray, rest_ends: np.ndarray, index: Mapping[str, int]) -> dict[str, int]:
     """End point of each mapped bone's source direction: index into [joints; End Sites], -1 = none.
 
     rest: (J, 3) rest joint positions; rest_ends: (E, 3) rest End Site positions. -1 means the
