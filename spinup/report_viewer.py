@@ -16,7 +16,6 @@ from __future__ import annotations
 import base64
 import html
 import json
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -67,13 +66,10 @@ class Panel:
 
 
 def _write_text_inside(dest: Path, rel: str, text: str) -> None:
-    """Write `text` to dest/rel through the store's writer (atomic, inside `dest`, never through a symlink)."""
-    from store.objects import write_inside
+    """Write `text` to dest/rel through the one writer (atomic, inside `dest`, never through a symlink)."""
+    from store.outfiles import write_inside
 
-    with tempfile.TemporaryDirectory(prefix="spinup-report-") as tmp:
-        src = Path(tmp) / "part"
-        src.write_text(text, encoding="utf-8")
-        write_inside(dest, rel, src, link=False)
+    write_inside(dest, rel, data=text)
 
 
 def collect_panels(loaded, store, dest: Path, done: dict[str, Any]) -> list[Panel]:

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from spinup.errors import InputError
+from tasks.common.scores import iou
 
 if TYPE_CHECKING:
     import numpy as np
@@ -107,12 +108,6 @@ def filled_outline(mask: np.ndarray) -> np.ndarray:
     out = np.zeros(mask.shape, np.uint8)
     cv2.drawContours(out, cs, -1, 1, -1)
     return out > 0
-
-
-def iou(a: np.ndarray, b: np.ndarray) -> float:
-    """Intersection over union of two (H, W) bool masks (1.0 when both are empty)."""
-    union = int((a | b).sum())
-    return float((a & b).sum()) / union if union else 1.0
 
 
 def closure(rgb: np.ndarray, mask: np.ndarray) -> float:

@@ -57,10 +57,9 @@ def find_sheet(rgb: np.ndarray) -> np.ndarray:
     import cv2
     import numpy as np
 
-    from tasks.image.segment import shrink
-
     H, W = rgb.shape[:2]
-    small = shrink(rgb, SHEET_SIZE)
+    k = min(1.0, SHEET_SIZE / max(H, W))
+    small = rgb if k == 1.0 else cv2.resize(rgb, (round(W * k), round(H * k)), interpolation=cv2.INTER_AREA)
     h, w = small.shape[:2]
     level = cv2.morphologyEx(small.min(axis=2), cv2.MORPH_CLOSE, _disc(PAPER_CLOSE * max(h, w)))
     level = cv2.GaussianBlur(level, (0, 0), 1.0)

@@ -10,10 +10,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = ("store", "spinup", "tasks", "workflows")
 # Cycles left on purpose, each with why; an entry whose cycle is gone fails test_known_cycles_still_exist.
-KNOWN_CYCLES = {
-    # segment.py and sheet.py are being rewritten elsewhere (issue 34: fix when that lands)
-    frozenset({"tasks.image.segment", "tasks.image.sheet"}),
-}
+KNOWN_CYCLES: set[frozenset[str]] = set()
 
 
 def modules(root: Path, packages=PACKAGES) -> dict[str, Path]:
