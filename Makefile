@@ -77,6 +77,7 @@ bench: $(STAMP)
 	$(PY) -m tests.bench.clip
 	$(PY) -m tests.bench.temporal
 	$(PY) -m tests.bench.framing
+	$(PY) -m tests.bench.prepare --json out/bench/prepare.json
 
 # Reproduce the shipped contour-detector weights (synthetic data -> train -> evaluate, all cached).
 weights: $(STAMP)
