@@ -71,6 +71,14 @@ def what_is(mode: int) -> str:
     return "not a regular file"
 
 
+def input_cap(field: str) -> int:
+    """Return the size bound, in bytes, of an input file of `field` (a drawing, a bvh, ...)."""
+    default = MAX_INPUT_BYTES.get(field, 64 << 20)
+    if field == "bvh":
+        default = _limit("SPINUP_MAX_BVH_BYTES", default)
+    return _limit("SPINUP_MAX_INPUT_BYTES", default)
+
+
 def check_source(full: Path, field: str) -> str | None:
     """Return None when `full` is a regular file within `field`'s size bound, else what is wrong: checked
     from `stat` alone, before the file is opened (a FIFO would block), hashed or copied into the store."""
@@ -82,10 +90,7 @@ def check_source(full: Path, field: str) -> str | None:
         return f"cannot be read ({e.strerror})"
     if not stat.S_ISREG(st.st_mode):
         return f"is {what_is(st.st_mode)}, not a file"
-    default = MAX_INPUT_BYTES.get(field, 64 << 20)
-    if field == "bvh":
-        default = _limit("SPINUP_MAX_BVH_BYTES", default)
-    cap = _limit("SPINUP_MAX_INPUT_BYTES", default)
+    cap = input_cap(field)
     if st.st_size > cap:
         return (f"is {st.st_size / 1e6:.1f} MB, over the limit of {cap / 1e6:.1f} MB for a {field} file "
                 "(SPINUP_MAX_INPUT_BYTES raises it)")
