@@ -10,7 +10,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-HEAVY = ("torch", "bpy", "igl", "pymeshlab", "cv2", "skimage", "scipy", "numpy", "PIL", "distributed", "rich", "trimesh", "numba")
+HEAVY = ("torch", "bpy", "igl", "pymeshlab", "cv2", "skimage", "scipy", "numpy", "PIL", "distributed", "rich", "trimesh", "numba",
+         "starlette", "uvicorn", "yaml")
 
 
 def modules(package: str) -> dict[str, Path]:

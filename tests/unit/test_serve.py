@@ -16,7 +16,8 @@ PNG = (EXAMPLES / "characters" / "char1" / "texture.png").read_bytes()
 
 
 def tree(root: Path) -> set[str]:
-    return {str(p.relative_to(root)) for p in root.rglob("*") if ".uploads" not in p.parts}
+    """Every path under `root` but the store's own (its SQLite side files come and go)."""
+    return {str(p.relative_to(root)) for p in root.rglob("*") if not {".uploads", ".spinup"} & set(p.parts)}
 
 
 @pytest.fixture(scope="module")
@@ -159,3 +160,13 @@ def test_job_writer_round_trips():
            "characters": [{"name": "a", "drawing": 'x "y".png', "params": {"prepare": {"resolution": 128}}}],
            "cameras": [{"name": "orbit", "orbit": True}]}
     assert tomllib.loads(dump_toml(doc)) == doc
+
+
+def test_serve_command_line_errors_are_one_line(tmp_path):
+    from conftest import spinup
+
+    (tmp_path / "f").write_text("x")
+    for args, words in [(["--port", "70000"], "expected 1-65535"), (["f"], "expected a project folder"),
+                        (["--store", "s"], "expected no --store")]:
+        p = spinup("serve", *args, cwd=tmp_path, check=False)
+        assert p.returncode == 2 and p.stderr.count("\n") == 1 and words in p.stderr, p.stderr

@@ -45,6 +45,18 @@ async def receive(request, project: Project, field: str) -> Path:
     return tmp
 
 
+async def small_json(request) -> bytes:
+    """Return a JSON request body, refused past the bound of a joints file (1 MB) before it is all read."""
+    from spinup.job import input_cap
+
+    cap, body = input_cap("joints"), b""
+    async for chunk in request.stream():
+        body += chunk
+        if len(body) > cap:
+            raise UploadError(f"request body is over the limit of {cap / 1e6:.1f} MB for a joints file", 413)
+    return body
+
+
 def create_app(root: Path | str, jobs: int = 2):
     """Return the ASGI app serving the project folder `root`."""
     from starlette.applications import Starlette
@@ -77,7 +89,7 @@ def create_app(root: Path | str, jobs: int = 2):
         for ch in doc["characters"]:
             chars.append({"name": ch["name"], "mask": "mask" in ch, "joints": "joints" in ch,
                           "prepared": (project.out / ch["name"] / "prepare" / "overlay.png").is_file()})
-        return JSONResponse({"characters": chars, "motions": project.motions(), "cameras": list(CAMERAS),
+        return JSONResponse({"project": str(project.root), "characters": chars, "motions": project.motions(), "cameras": list(CAMERAS),
                              "templates": list(TEMPLATES), "preset": doc.get("preset", "default"),
                              "chosen": {"motions": [m["name"] for m in doc["motions"]],
                                         "cameras": [c["name"] for c in doc.get("cameras", [])] or ["front"]}})
@@ -153,11 +165,8 @@ def create_app(root: Path | str, jobs: int = 2):
     async def put_joints(request: Request):
         name = request.path_params["name"]
         _, path = char_files(name)
-        body = await request.body()
-        if len(body) > project.upload_cap("joints"):
-            raise UploadError("joints upload is over the limit for a joints file", 413)
         try:
-            doc = json.loads(body)
+            doc = json.loads(await small_json(request))
         except ValueError:
             raise UploadError("joints upload is not JSON; expected {\"skeleton\": [...]}", 415) from None
         size = edits.image_size(path)
@@ -187,7 +196,7 @@ def create_app(root: Path | str, jobs: int = 2):
 
     async def animate(request: Request):
         try:
-            body = json.loads(await request.body())
+            body = json.loads(await small_json(request))
             name, motions, cameras = body["character"], list(body["motions"]), list(body["cameras"])
         except (ValueError, KeyError, TypeError):
             raise UploadError("expected JSON {\"character\": ..., \"motions\": [...], \"cameras\": [...]}") from None

@@ -55,7 +55,7 @@ function taskRow(ev) {
   tr.dataset.status = ev.event;
   tr.children[2].textContent = ev.event === "start" ? "running" : ev.event;
   if (ev.event === "ran" || ev.event === "cached") { bar.value = bar.max; }
-  if (ev.seconds !== undefined && ev.event !== "start") tr.children[4].textContent = ev.seconds.toFixed(1);
+  if (ev.event === "ran" || ev.event === "failed") tr.children[4].textContent = ev.seconds.toFixed(1);
   if (ev.event === "failed") tr.title = ev.error || "";
 }
 
@@ -79,6 +79,7 @@ $("character").addEventListener("change", (e) => openCharacter(e.target.value));
 async function refreshState(select) {
   const s = await api("/api/state");
   $("preset").textContent = `preset: ${s.preset}`;
+  $("project").textContent = `project: ${s.project}`;
   const sel = $("character");
   sel.innerHTML = "";
   for (const c of s.characters) sel.add(new Option(c.name, c.name));
