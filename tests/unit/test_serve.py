@@ -170,3 +170,29 @@ def test_serve_command_line_errors_are_one_line(tmp_path):
                         (["--store", "s"], "expected no --store")]:
         p = spinup("serve", *args, cwd=tmp_path, check=False)
         assert p.returncode == 2 and p.stderr.count("\n") == 1 and words in p.stderr, p.stderr
+
+
+def test_a_phone_photo_is_edited_the_way_it_is_shown(tmp_path):
+    """A JPEG stored sideways with an EXIF orientation: prepare, the browser and the mask all see it upright."""
+    from PIL import Image
+
+    upright = Image.open(EXAMPLES / "characters" / "char1" / "texture.png").convert("RGB")  # 508 x 602
+    exif = Image.Exif()
+    exif[0x0112] = 6  # "rotate 90 degrees clockwise to show"
+    buf = io.BytesIO()
+    upright.transpose(Image.Transpose.ROTATE_90).save(buf, "JPEG", quality=92, exif=exif)  # stored 602 x 508
+    root = tmp_path / "proj"
+    root.mkdir()
+    (root / "job.toml").write_text('preset = "tiny"\n')
+    with serving(root, jobs=1) as (base, _app):
+        status, body = request(base, "POST", "/api/drawings?filename=IMG_0042.JPG", buf.getvalue())
+        assert status == 200, body
+        assert wait_build(base, json.loads(body)["build"])["error"] is None
+        status, mask = request(base, "GET", "/api/characters/IMG_0042/mask")
+        assert status == 200 and Image.open(io.BytesIO(mask)).size == (508, 602)
+        joints = json.loads(request(base, "GET", "/api/characters/IMG_0042/joints")[1])
+        assert (joints["width"], joints["height"]) == (508, 602)
+        neck = next(j["loc"] for j in joints["skeleton"] if j["name"] == "neck")
+        foot = next(j["loc"] for j in joints["skeleton"] if j["name"] == "left_foot")
+        assert neck[1] < foot[1]  # head up, feet down, as the photo is shown
+    assert (root / "characters" / "IMG_0042" / "drawing.jpg").read_bytes() == buf.getvalue()

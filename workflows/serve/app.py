@@ -231,7 +231,7 @@ def create_app(root: Path | str, jobs: int = 2):
         if "\0" in rel or "\\" in rel or rel.startswith("/") or any(p in ("", ".", "..") for p in rel.split("/")):
             raise UploadError(f"path {shown(rel, 80)!r} is not a plain relative path", 404)
         full = (project.out / rel).resolve()
-        if not full.is_relative_to(project.out.resolve()) or not full.is_file():
+        if not (full.is_relative_to(project.out.resolve()) and full.is_relative_to(project.root)) or not full.is_file():
             raise UploadError(f"no file {shown(rel, 80)!r} in the project's out/", 404)
         download = request.query_params.get("download") == "1"
         return FileResponse(full, headers={"Cache-Control": "no-store"},

@@ -225,6 +225,8 @@ class Project:
         """Return a fresh path under DIR/.uploads/ for a file being received."""
         folder = self.root / ".uploads"
         folder.mkdir(exist_ok=True)
+        if folder.is_symlink() or not folder.is_dir():  # a planted link must not carry uploads out of DIR
+            raise UploadError(f"{shown(str(folder))} is a symlink or not a folder; expected the server's own", 500)
         return folder / f"up-{os.getpid()}-{os.urandom(6).hex()}"
 
     @staticmethod
