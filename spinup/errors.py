@@ -4,7 +4,8 @@
     ├── UsageError              bad command line: unknown target, bad flag value (exit 2)
     ├── JobError                a job file that does not parse or validate (names file and key)
     ├── InputError              bad user data: unreadable image, wrong mask size, bad joints, bad BVH
-    │   └── StaleInputError     a source file's bytes differ from the digest its key was made with
+    │   ├── StaleInputError     a source file's bytes differ from the digest its key was made with
+    │   └── UploadError         a file or request `spinup serve` refuses (carries its HTTP status)
     ├── StoreError              the artifact store cannot be used as asked
     │   └── CorruptObjectError  an object whose bytes no longer match its digest
     └── TaskError               a task failed while running (names its log file)
@@ -18,7 +19,7 @@ from __future__ import annotations
 
 from store.errors import CorruptObjectError, SpinupError, StoreError, shown
 
-__all__ = ["shown", "SpinupError", "UsageError", "JobError", "InputError", "StaleInputError", "StoreError", "CorruptObjectError", "TaskError"]
+__all__ = ["shown", "SpinupError", "UsageError", "JobError", "InputError", "StaleInputError", "UploadError", "StoreError", "CorruptObjectError", "TaskError"]
 
 
 class UsageError(SpinupError):
@@ -38,6 +39,14 @@ class InputError(SpinupError):
 class StaleInputError(InputError):
     """A source file no longer hashes to the digest its task key was computed from (a stale stat-cache
     row, or an edit during the build): the scheduler re-hashes it and plans the task again."""
+
+
+class UploadError(InputError):
+    """A file or request the web app refuses; `status` is the HTTP status that says why (413, 415, 404, ...)."""
+
+    def __init__(self, message: str, status: int = 400):
+        super().__init__(message)
+        self.status = status
 
 
 class TaskError(SpinupError):

@@ -15,9 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from PIL import Image
-
 from conftest import EXAMPLES
+from PIL import Image
 from served import request, serving
 
 pytestmark = pytest.mark.browser

@@ -8,7 +8,6 @@ import tomllib
 from pathlib import Path
 
 import pytest
-
 from conftest import EXAMPLES
 from served import request, serving, wait_build
 

@@ -13,9 +13,15 @@ import os
 from pathlib import Path
 from typing import Any
 
-from spinup.errors import SpinupError, shown
+from spinup.errors import SpinupError, UploadError, shown
 from workflows.serve import builds, edits
-from workflows.serve.project import CAMERAS, TEMPLATES, Project, UploadError, check_target, plain_name
+from workflows.serve.project import (
+    CAMERAS,
+    TEMPLATES,
+    Project,
+    check_target,
+    plain_name,
+)
 
 STATIC = Path(__file__).resolve().parent / "static"
 PAGES = {"index.html": "text/html", "app.js": "text/javascript", "app.css": "text/css"}
@@ -60,10 +66,16 @@ async def small_json(request) -> bytes:
 def create_app(root: Path | str, jobs: int = 2):
     """Return the ASGI app serving the project folder `root`."""
     from starlette.applications import Starlette
+    from starlette.concurrency import run_in_threadpool
     from starlette.middleware import Middleware
     from starlette.middleware.trustedhost import TrustedHostMiddleware
     from starlette.requests import Request
-    from starlette.responses import FileResponse, JSONResponse, Response, StreamingResponse
+    from starlette.responses import (
+        FileResponse,
+        JSONResponse,
+        Response,
+        StreamingResponse,
+    )
     from starlette.routing import Route
 
     project = Project(root)
@@ -77,26 +89,30 @@ def create_app(root: Path | str, jobs: int = 2):
     def prepare(name: str) -> dict[str, str]:
         return {"build": builds.start(project, running, "prepare", name, [name], "prepare", jobs).id}
 
-    async def page(request: Request):
+    def page(request: Request):
         name = request.path_params.get("name", "index.html")
         if name not in PAGES:
             return JSONResponse({"error": "no such page"}, 404)
         return FileResponse(STATIC / name, media_type=PAGES[name], headers={"Cache-Control": "no-store"})
 
-    async def state(request: Request):
+    def state(request: Request):
         doc = project.read_job()
         chars = []
         for ch in doc["characters"]:
             chars.append({"name": ch["name"], "mask": "mask" in ch, "joints": "joints" in ch,
                           "prepared": (project.out / ch["name"] / "prepare" / "overlay.png").is_file()})
-        return JSONResponse({"project": str(project.root), "characters": chars, "motions": project.motions(), "cameras": list(CAMERAS),
-                             "templates": list(TEMPLATES), "preset": doc.get("preset", "default"),
+        return JSONResponse({"project": str(project.root), "characters": chars, "motions": project.motions(),
+                             "cameras": list(CAMERAS), "templates": list(TEMPLATES),
+                             "preset": doc.get("preset", "default"),
                              "chosen": {"motions": [m["name"] for m in doc["motions"]],
                                         "cameras": [c["name"] for c in doc.get("cameras", [])] or ["front"]}})
 
     async def upload_drawing(request: Request):
         name = plain_name(request.query_params.get("filename", ""))
         tmp = await receive(request, project, "drawing")
+        return await run_in_threadpool(add_drawing, name, tmp)
+
+    def add_drawing(name: str, tmp: Path):
         with open(tmp, "rb") as f:
             ext = "jpg" if f.read(3) == b"\xff\xd8\xff" else "png"
         rel = f"characters/{name}/drawing.{ext}"
@@ -110,10 +126,10 @@ def create_app(root: Path | str, jobs: int = 2):
     async def upload_motion(request: Request):
         name = plain_name(request.query_params.get("filename", ""))
         tmp = await receive(request, project, "bvh")
-        project.save_upload(f"motions/{name}.bvh", tmp, "bvh", "bvh")
+        await run_in_threadpool(project.save_upload, f"motions/{name}.bvh", tmp, "bvh", "bvh")
         return JSONResponse({"motion": name})
 
-    async def drawing(request: Request):
+    def drawing(request: Request):
         _, path = char_files(request.path_params["name"])
         return FileResponse(path, headers={"Cache-Control": "no-store"})
 
@@ -127,14 +143,18 @@ def create_app(root: Path | str, jobs: int = 2):
             raise UploadError(f"character {name!r} is not prepared yet; expected its prepare to finish", 409)
         return edits.uncrop_mask(prep / "mask.png", prep / "joints.json", edits.image_size(path))
 
-    async def get_mask(request: Request):
+    def get_mask(request: Request):
         return Response(current_mask(request.path_params["name"]), media_type="image/png",
                         headers={"Cache-Control": "no-store"})
 
     async def put_mask(request: Request):
         name = request.path_params["name"]
-        _, path = char_files(name)
+        await run_in_threadpool(char_files, name)  # 404 before the body is read
         tmp = await receive(request, project, "mask")
+        return await run_in_threadpool(save_mask, name, tmp)
+
+    def save_mask(name: str, tmp: Path):
+        _, path = char_files(name)
         try:
             data = edits.mask_png(tmp.read_bytes(), edits.image_size(path))
         finally:
@@ -159,16 +179,20 @@ def create_app(root: Path | str, jobs: int = 2):
                     "custom")
         return {**doc, "width": w, "height": h, "template": kind}
 
-    async def get_joints(request: Request):
+    def get_joints(request: Request):
         return JSONResponse(joints_doc(request.path_params["name"]))
 
     async def put_joints(request: Request):
         name = request.path_params["name"]
-        _, path = char_files(name)
+        await run_in_threadpool(char_files, name)  # 404 before the body is read
         try:
             doc = json.loads(await small_json(request))
         except ValueError:
             raise UploadError("joints upload is not JSON; expected {\"skeleton\": [...]}", 415) from None
+        return await run_in_threadpool(save_joints, name, doc)
+
+    def save_joints(name: str, doc: Any):
+        _, path = char_files(name)
         size = edits.image_size(path)
         if isinstance(doc, dict) and "template" in doc:
             kind = str(doc["template"])
@@ -201,6 +225,9 @@ def create_app(root: Path | str, jobs: int = 2):
         except (ValueError, KeyError, TypeError):
             raise UploadError("expected JSON {\"character\": ..., \"motions\": [...], \"cameras\": [...]}") from None
         check_target(name)
+        return await run_in_threadpool(start_animate, name, motions, cameras)
+
+    def start_animate(name: str, motions: list, cameras: list):
         with project.lock:
             project.character(project.read_job(), name)
             project.set_selection([str(m) for m in motions], [str(c) for c in cameras])
@@ -226,7 +253,7 @@ def create_app(root: Path | str, jobs: int = 2):
 
         return StreamingResponse(stream(), media_type="text/event-stream", headers={"Cache-Control": "no-store"})
 
-    async def files(request: Request):
+    def files(request: Request):
         rel = request.path_params["path"]
         if "\0" in rel or "\\" in rel or rel.startswith("/") or any(p in ("", ".", "..") for p in rel.split("/")):
             raise UploadError(f"path {shown(rel, 80)!r} is not a plain relative path", 404)

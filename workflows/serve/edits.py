@@ -12,8 +12,8 @@ import json
 from pathlib import Path
 from typing import Any
 
-from spinup.errors import InputError, shown
-from workflows.serve.project import EXAMPLES, MAX_JOINTS, TEMPLATES, UploadError
+from spinup.errors import InputError, UploadError, shown
+from workflows.serve.project import EXAMPLES, MAX_JOINTS, TEMPLATES
 
 
 def image_size(path: Path) -> tuple[int, int]:
@@ -129,7 +129,7 @@ def cfg_yaml(doc: Any, size: tuple[int, int]) -> str:
         loc = j.get("loc")
         if not (isinstance(loc, list) and len(loc) == 2 and all(isinstance(v, (int, float)) for v in loc)):
             raise UploadError(f"joints: joint {shown(j['name'], 40)} has loc {shown(str(loc), 40)}; expected [x, y]")
-        rows.append({"loc": [int(round(loc[0])), int(round(loc[1]))], "name": j["name"],
+        rows.append({"loc": [round(loc[0]), round(loc[1])], "name": j["name"],
                      "parent": j.get("parent") if isinstance(j.get("parent"), str) else None})
     cfg = {"height": int(size[1]), "skeleton": rows, "width": int(size[0])}
     try:

@@ -22,7 +22,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from spinup.errors import InputError, JobError, shown
+from spinup.errors import JobError, UploadError, shown
 from spinup.job import NAME, check_source, input_cap, read_toml, sniff
 from store.outfiles import write_inside
 
@@ -34,14 +34,6 @@ CAMERAS = {"front": {}, "side": {"azimuth": 90.0}, "three_quarter": {"azimuth": 
            "orbit": {"orbit": True}}
 MAX_JOINTS = 128
 _PLAIN = re.compile(r"[^A-Za-z0-9_.-]+")
-
-
-class UploadError(InputError):
-    """An upload the server refuses: its HTTP status says why (413 too big, 415 wrong type, 400 bad name)."""
-
-    def __init__(self, message: str, status: int = 400):
-        super().__init__(message)
-        self.status = status
 
 
 def plain_name(filename: str) -> str:
