@@ -19,6 +19,8 @@ from conftest import EXAMPLES
 from PIL import Image
 from served import request, serving
 
+from tests.browser.check_page import chromium
+
 pytestmark = pytest.mark.browser
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
         "--disable-background-networking", "--disable-component-update", "--disable-sync",
@@ -76,7 +78,7 @@ def session(tmp_path_factory):
     shots = Path(os.environ.get("SPINUP_SERVE_SHOTS") or tmp_path_factory.mktemp("shots"))
     shots.mkdir(parents=True, exist_ok=True)
     with serving(root, jobs=2) as (base, _app), sync_playwright() as p:
-        browser = p.chromium.launch(executable_path="/usr/bin/chromium", args=ARGS)
+        browser = p.chromium.launch(executable_path=chromium(), args=ARGS)  # Debian's, never a download
         yield Session(root, base, browser, shots)
         browser.close()
 
@@ -141,6 +143,9 @@ def test_animate_builds_and_the_clip_plays(session):
     for _, href in links:
         path = session.root / "out" / href.split("/files/")[1].split("?")[0]
         assert path.is_file() and path.stat().st_size > 0, href
+    href = session.tab.get_attribute("#viewer-3d a", "href")  # the slot for the report's 3D viewer links the report
+    status, page = request(session.base, "GET", href.removeprefix(session.base))
+    assert status == 200 and b"char1/dab/front" in page
     session.shot("3_animate")
 
 

@@ -57,6 +57,15 @@ def test_wrong_type_uploads_are_refused(project, data, field, path):
     assert tree(root) == before
 
 
+def test_an_uploaded_bvh_becomes_a_motion_to_pick(project):
+    base, root = project
+    status, body = request(base, "POST", "/api/motions?filename=my%20walk.bvh",
+                           (EXAMPLES / "motions" / "zombie.bvh").read_bytes())
+    assert status == 200 and json.loads(body) == {"motion": "my_walk"}, body
+    assert "my_walk" in json.loads(request(base, "GET", "/api/state")[1])["motions"]
+    assert (root / "motions" / "my_walk.bvh").read_bytes() == (EXAMPLES / "motions" / "zombie.bvh").read_bytes()
+
+
 def test_oversized_uploads_are_refused_with_the_cli_limit(project, monkeypatch):
     base, root = project
     before = tree(root)
