@@ -14,6 +14,7 @@ from spinup.errors import SpinupError, shown
 from workflows.serve.project import Project
 
 _ids = itertools.count(1)
+KEEP_DONE = 100  # finished builds whose events a tab may still replay
 
 
 @dataclass
@@ -112,6 +113,8 @@ def start(project: Project, builds: dict[str, Build], kind: str, character: str,
     with project.lock:  # the job this request wrote, read before another request rewrites it
         loaded = runs.load(project.job_path, targets, until)
     build = Build(f"b{next(_ids)}", kind, character)
+    for old in [b for b in builds.values() if b.done][:-KEEP_DONE]:  # a long session must not grow without end
+        del builds[old.id]
     builds[build.id] = build
     threading.Thread(target=run, args=(project, build, loaded, jobs), daemon=True,
                      name=f"spinup-{build.id}").start()
