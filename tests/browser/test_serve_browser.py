@@ -19,6 +19,7 @@ from conftest import EXAMPLES
 from PIL import Image
 from served import request, serving
 
+from spinup.report_viewer import BUNDLE
 from tests.browser.check_page import chromium
 
 pytestmark = pytest.mark.browser
@@ -143,9 +144,13 @@ def test_animate_builds_and_the_clip_plays(session):
     for _, href in links:
         path = session.root / "out" / href.split("/files/")[1].split("?")[0]
         assert path.is_file() and path.stat().st_size > 0, href
-    href = session.tab.get_attribute("#viewer-3d a", "href")  # the slot for the report's 3D viewer links the report
+    href = session.tab.get_attribute("#viewer-3d a", "href")  # the report, whose 3D viewer the slot shows
     status, page = request(session.base, "GET", href.removeprefix(session.base))
     assert status == 200 and b"char1/dab/front" in page
+    viewer = session.tab.frame_locator("#report-frame").locator("section#viewer-char1")
+    viewer.wait_for(timeout=30_000)
+    if BUNDLE.is_file():  # built by `make viewer` (make test builds it first)
+        viewer.locator("canvas").wait_for(timeout=30_000)
     session.shot("3_animate")
 
 

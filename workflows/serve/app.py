@@ -104,6 +104,7 @@ def create_app(root: Path | str, jobs: int = 2):
         return JSONResponse({"project": str(project.root), "characters": chars, "motions": project.motions(),
                              "cameras": list(CAMERAS), "templates": list(TEMPLATES),
                              "preset": doc.get("preset", "default"),
+                             "report": (project.out / "report" / "index.html").is_file(),
                              "chosen": {"motions": [m["name"] for m in doc["motions"]],
                                         "cameras": [c["name"] for c in doc.get("cameras", [])] or ["front"]}})
 

@@ -50,13 +50,10 @@ def _copy_out(project: Project, store, ev: dict[str, Any]) -> dict[str, Any] | N
 
 def _clip(ev: dict[str, Any], entries: dict[str, Any]) -> dict[str, Any]:
     """Return the page's clip event for a finished encode (its files already under DIR/out)."""
-    from spinup.runs import readable_name
-
     prefix = f"{ev['target']}/{ev['task']}"
-    name = readable_name(ev["target"])
     char, motion = ev["target"].split("/")[:2]
     files = {ext: f"{prefix}/animation.{ext}" for ext in ("gif", "mp4") if f"animation.{ext}" in entries}
-    return {"event": "clip", "target": ev["target"], "name": name, "files": files,
+    return {"event": "clip", "target": ev["target"], "files": files,
             "glb": f"{char}/{motion}/retarget/animated.glb", "fbx": f"{char}/{motion}/retarget/animated.fbx"}
 
 

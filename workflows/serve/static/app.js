@@ -89,6 +89,7 @@ async function refreshState(select) {
   for (const t of s.templates) $("template").add(new Option(t.replace("_", " "), t));
   const name = select || (s.characters.length ? s.characters[s.characters.length - 1].name : null);
   if (name) { sel.value = name; await openCharacter(name); }
+  if (name && s.report) showViewer();
 }
 
 function fillChoices(id, names, chosen) {
@@ -271,14 +272,22 @@ $("animate").addEventListener("click", async () => {
     else if (!done.ran.length) say("summary", `cached: all ${done.total} tasks were up to date (${done.seconds} s)`);
     else say("summary", `re-ran ${done.ran.length} of ${done.total} tasks (${done.seconds} s): ${done.ran.join(", ")}; `
                         + `${done.cached} cached`);
+    if (!done.error) showViewer();
   } catch (err) { say("summary", err.message, true); $("summary").dataset.state = "failed"; }
   $("animate").disabled = false;
 });
 
+function showViewer() {
+  const frame = $("report-frame");
+  frame.src = `/files/report/index.html?t=${Date.now()}#viewer-${state.char}`;
+  frame.hidden = false;
+  $("step-results").hidden = false;
+}
+
 // -- step 4: results ----------------------------------------------------------------------------
 function addClip(ev) {
   $("step-results").hidden = false;
-  const id = `clip-${ev.name}`;
+  const id = `clip-${ev.target}`.replace(/[^A-Za-z0-9_-]/g, "_");
   document.getElementById(id)?.remove();
   const fig = document.createElement("figure");
   fig.className = "clip";
