@@ -71,7 +71,8 @@ def check_mesh(ctx: TaskContext, params: CheckParams, prepared: Path, mesh: Path
     """Topology of the coloured mesh and its front silhouette against the drawing's mask."""
     from tasks.common.mesh_io import read_ply
     from tasks.common.raster import read_prepared
-    from tasks.evaluation.geometry_metrics import front_silhouette, iou, topology
+    from tasks.common.scores import iou
+    from tasks.evaluation.geometry_metrics import front_silhouette, topology
 
     _, mask = read_prepared(prepared)
     v, f, _ = read_ply(Path(mesh) / "mesh.ply")
@@ -175,7 +176,6 @@ def check_pose(ctx: TaskContext, params: CheckParams, mesh: Path, rig: Path, ret
 
     from tasks.common.mesh_io import read_ply
     from tasks.evaluation.rig_metrics import head_roll_deg, pose_scores
-    from tasks.motion.quaternions import quat_to_matrix
     from tasks.motion.skinning import Skin, bone_transforms
 
     verts, faces, _ = read_ply(Path(mesh) / "mesh.ply", "mesh/mesh.ply")

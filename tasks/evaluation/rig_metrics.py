@@ -62,12 +62,12 @@ def limb_vertices(verts: np.ndarray, bones: list[dict], mask: np.ndarray) -> dic
     from scipy import ndimage as ndi
     from skimage.morphology import disk
 
-    from tasks.motion.rig import segment_distances
+    from tasks.motion.body_parts import segment_distances
 
     dt = ndi.distance_transform_edt(mask)
     r, c = vertex_pixels(verts, mask.shape[0])
     thin = {}
-    for ch, (a, b) in DISTAL.items():
+    for ch, (a, _b) in DISTAL.items():
         seg = [bb for bb in bones if bb["name"] == a][0]
         n = 32
         t = np.linspace(0, 1, n)[:, None]

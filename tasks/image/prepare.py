@@ -166,8 +166,8 @@ def prepare_arrays(
 ) -> Prepared:
     """Crop (H, W, 3) `rgb` and (H, W) bool `mask` to a padded square; map or estimate (16, 2) joints
     (estimation by `joints_model`, as PrepareParams.joints_model)."""
-    from tasks.image.keypoint_net import estimate
     from tasks.common.shipped import shipped
+    from tasks.image.keypoint_net import estimate
 
     crop = square_crop(crop_box(mask, joints), margin, resolution)
     drawing = resize_color(cut_square(rgb, crop, 255), resolution)
@@ -266,7 +266,11 @@ def prepare(
                           prep.joints, max(2, prep.drawing.shape[0] // 128))
     doc["characters_seen"] = seen
     if got.method:
-        doc["segmentation"] = {"method": got.method, "candidates": list(got.candidates)}
+        # Only the choice goes into the artifact: the candidates' own figures move with every retrained
+        # network and would re-key everything downstream of an unchanged mask. They go to the task log.
+        doc["segmentation"] = {"method": got.method}
+        for line in got.candidates:
+            print(f"segmentation: {line}", flush=True)
     (ctx.out / "joints.json").write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
     write_png(ctx.out / "overlay.png", drawn)
 

@@ -57,10 +57,9 @@ def find_sheet(rgb: np.ndarray) -> np.ndarray:
     import cv2
     import numpy as np
 
-    from tasks.image.segment import shrink
-
     H, W = rgb.shape[:2]
-    small = shrink(rgb, SHEET_SIZE)
+    k = min(1.0, SHEET_SIZE / max(H, W))
+    small = rgb if k == 1.0 else cv2.resize(rgb, (round(W * k), round(H * k)), interpolation=cv2.INTER_AREA)
     h, w = small.shape[:2]
     level = cv2.morphologyEx(small.min(axis=2), cv2.MORPH_CLOSE, _disc(PAPER_CLOSE * max(h, w)))
     level = cv2.GaussianBlur(level, (0, 0), 1.0)
@@ -127,10 +126,9 @@ def flatten(dark: np.ndarray, sheet: np.ndarray) -> np.ndarray:
 def faint_ink(darkness: np.ndarray, sheet: np.ndarray) -> np.ndarray:
     """Mark the strokes of (H, W) float32 `darkness` (as `flatten` gives) on the (H, W) bool sheet by
     hysteresis relative to the paper's noise; (H, W) bool."""
+    import cv2
     import numpy as np
     from skimage.filters import apply_hysteresis_threshold
-
-    import cv2
 
     vals = darkness[sheet]
     med = float(np.median(vals))

@@ -17,8 +17,8 @@ from typing import TYPE_CHECKING, Any
 from spinup.errors import InputError
 from spinup.task import Field, Params, TaskContext, task
 from tasks.common.scores import confusion, summarise
-from tasks.synth.samples import read_sample, synth_samples
 from tasks.image.ffc_resnet import FORMAT
+from tasks.synth.samples import read_sample, synth_samples
 
 if TYPE_CHECKING:
     import numpy as np
@@ -176,12 +176,13 @@ def train_contour(ctx: TaskContext, params: TrainContourParams, data: Path, init
     import numpy as np
     import torch
 
-    from tasks.image.ffc_resnet import build, n_parameters
+    from tasks.common.torch_model import n_parameters
+    from tasks.image.ffc_resnet import build
 
     t_start = time.perf_counter()
     data = Path(data)
-    from tasks.common.training import fit
     from tasks.common.torch_model import torch_threads
+    from tasks.common.training import fit
 
     torch.set_num_threads(torch_threads())
     torch.manual_seed(params.seed)
@@ -203,9 +204,9 @@ def train_contour(ctx: TaskContext, params: TrainContourParams, data: Path, init
     model = build(**cfg)
     if init is not None:
         from tasks.common.torch_model import load_network
-        from tasks.image.contour_mask import _EXPECTED
+        from tasks.image.contour_mask import EXPECTED
 
-        start, _ = load_network(Path(init), "init", FORMAT, "spinup FFC contour model", _EXPECTED, build)
+        start, _ = load_network(Path(init), "init", FORMAT, "spinup FFC contour model", EXPECTED, build)
         if start.config != model.config:
             raise InputError(f"init: {init} was trained with {start.config}; expected the params' {model.config}")
         model.load_state_dict({k: v.float() if v.is_floating_point() else v for k, v in start.state_dict().items()})

@@ -21,7 +21,8 @@ Several bones may share one source segment (six arms from two): they move in par
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Mapping
+from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
 from spinup.errors import InputError
 from tasks.motion.consistency import consistency
@@ -29,6 +30,7 @@ from tasks.motion.kinematics import end_site_positions, forward_kinematics
 from tasks.motion.quaternions import continuous, matrix_to_quat, quat_between, quat_conj, quat_mul, quat_rotate, unit
 from tasks.motion.retarget_solve import Retargeted, pose_target, resample, rig_arrays
 from tasks.motion.skeleton_map import map_skeleton
+from tasks.motion.source_axes import posed_axes
 
 if TYPE_CHECKING:  # pragma: no cover
     import numpy as np
@@ -41,30 +43,7 @@ SPINE_WORDS = ("root", "hip", "torso", "neck")
 # ----------------------------------------------------------------------------- source axes from the posed skeleton
 
 
-def posed_axes(pts: "np.ndarray", hips: int, head: int, lefts: list[int], rights: list[int]) -> "np.ndarray":
-    """Rotation M (3, 3): the source's up to +y, its left to +x, its facing to +z, from posed points.
-
-    pts: (J, 3) posed world points of one frame. Up is the signed coordinate axis nearest the
-    hips -> head direction (BVH files are Y- or Z-up); left is the mean of the left - right
-    differences of the given joint pairs (up-legs, then shoulders), across up.
-    """
-    import numpy as np
-
-    d = pts[head] - pts[hips]
-    k = int(np.argmax(np.abs(d)))
-    up = np.eye(3)[k] * (1.0 if d[k] >= 0 else -1.0)
-    lr = np.zeros(3)
-    for a, b in zip(lefts, rights):
-        v = pts[a] - pts[b]
-        lr += v - np.dot(v, up) * up
-    if np.linalg.norm(lr) < 1e-9 * max(float(np.ptp(pts, axis=0).max()), 1e-12):
-        raise InputError("retarget: the source's left and right joints coincide across its up axis in its first "
-                         "frame; cannot tell its facing")
-    lr = unit(lr)
-    return np.stack([lr, up, np.cross(lr, up)])
-
-
-def _turn_y(forward: "np.ndarray", goal: "np.ndarray") -> "np.ndarray":
+def _turn_y(forward: np.ndarray, goal: np.ndarray) -> np.ndarray:
     """(3, 3) turn about +y taking the horizontal part of `forward` to the horizontal unit `goal`."""
     import numpy as np
 
@@ -74,7 +53,7 @@ def _turn_y(forward: "np.ndarray", goal: "np.ndarray") -> "np.ndarray":
     return np.array([[np.cos(t), 0.0, np.sin(t)], [0.0, 1.0, 0.0], [-np.sin(t), 0.0, np.cos(t)]])
 
 
-def _pose(motion: Mapping, rot: "np.ndarray", trans: "np.ndarray", R: "np.ndarray"):
+def _pose(motion: Mapping, rot: np.ndarray, trans: np.ndarray, R: np.ndarray):
     """World points (F, J+E, 3) (joints then End Sites) and joint world rotations (F, J, 4), turned by R."""
     pos, wrot = forward_kinematics(motion["parents"], rot, trans)
     ends = end_site_positions(pos, wrot, motion["end_parents"], motion["end_offsets"])
@@ -226,7 +205,7 @@ def _leg_ratio(offset: dict | None, bones: tuple[str, ...], t0: np.ndarray, reso
     return t / s if s > 0 and t > 0 else None
 
 
-def retarget_tree(motion: Mapping, rig: Mapping, config: "RetargetConfig | None" = None, fps: float = 30.0,
+def retarget_tree(motion: Mapping, rig: Mapping, config: RetargetConfig | None = None, fps: float = 30.0,
                   start_s: float = 0.0, end_s: float | None = None, facing: str = "first_frame") -> Retargeted:
     """Retarget motion.npz arrays onto a tree rig.json dict; config: an AnimatedDrawings retarget config.
 
