@@ -15,13 +15,7 @@ from typing import Any
 
 from spinup.errors import SpinupError, UploadError, shown
 from workflows.serve import builds, edits
-from workflows.serve.project import (
-    CAMERAS,
-    TEMPLATES,
-    Project,
-    check_target,
-    plain_name,
-)
+from workflows.serve.project import CAMERAS, TEMPLATES, Project, check_target, plain_name
 
 STATIC = Path(__file__).resolve().parent / "static"
 PAGES = {"index.html": "text/html", "app.js": "text/javascript", "app.css": "text/css"}
@@ -70,12 +64,7 @@ def create_app(root: Path | str, jobs: int = 2):
     from starlette.middleware import Middleware
     from starlette.middleware.trustedhost import TrustedHostMiddleware
     from starlette.requests import Request
-    from starlette.responses import (
-        FileResponse,
-        JSONResponse,
-        Response,
-        StreamingResponse,
-    )
+    from starlette.responses import FileResponse, JSONResponse, Response, StreamingResponse
     from starlette.routing import Route
 
     project = Project(root)
