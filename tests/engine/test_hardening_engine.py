@@ -3,29 +3,11 @@ overwritten or written outside the folders they named; every object a task gets 
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import os
 from pathlib import Path
 
 import pytest
-from conftest import TextJob, spinup
-
-
-class InlineExecutor:
-    """Run specs in this process (fast: the runs API without worker processes)."""
-
-    def submit(self, spec):
-        from spinup.worker import execute
-
-        f: cf.Future = cf.Future()
-        f.set_result(execute(spec))
-        return f
-
-    def events(self):
-        return []
-
-    def close(self):
-        pass
+from conftest import InlineExecutor, TextJob, spinup
 
 
 def test_store_option_refuses_a_folder_that_is_not_a_store(textjob: TextJob):
