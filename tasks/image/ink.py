@@ -183,18 +183,20 @@ def lattice(kept: list[tuple[float, float]], near: np.ndarray, on: np.ndarray, l
         step = float(np.median(gaps))
         if step < LATTICE_MIN_STEP:
             continue
-        cand = []
         for (r0, t0_), (r1, t1), g in zip(lines, lines[1:], gaps):
             n = int(round(g / step))
             if n >= 2 and abs(g / n - step) < 0.25 * step:
-                cand += [(r0 + (r1 - r0) * k / n, t0_ + (t1 - t0_) * k / n) for k in range(1, n)]
+                for k in range(1, n):
+                    r, t = r0 + (r1 - r0) * k / n, t0_ + (t1 - t0_) * k / n
+                    if (line_cover(near, on, r, t, least) or 0.0) >= LATTICE_COVER:
+                        found.append((r, t))
         for (r, t), sign in ((lines[0], -1), (lines[-1], 1)):
-            for k in range(1, 200):
+            for k in range(1, 200):  # out to where the lines leave the sheet
                 cover = line_cover(near, on, r + sign * k * step, t, least)
                 if cover is None:
                     break
-                cand.append((r + sign * k * step, t))
-        found += [(r, t) for r, t in cand if (line_cover(near, on, r, t, least) or 0.0) >= LATTICE_COVER]
+                if cover >= LATTICE_COVER:
+                    found.append((r + sign * k * step, t))
     return found
 
 

@@ -77,6 +77,8 @@ def silly(mask: np.ndarray, sheet_share: float = 1.0, seen: int = 1) -> str | No
     import cv2
     import numpy as np
 
+    from tasks.image.segment import fill_from_border
+
     if seen >= MANY_MARKS:
         return f"{seen} alike marks (a page of text or a pattern, not one drawing)"
     share = float(mask.mean())
@@ -93,43 +95,35 @@ def silly(mask: np.ndarray, sheet_share: float = 1.0, seen: int = 1) -> str | No
         return f"a straight line {max(rw, rh):.0f} px long (a pen, a ruler, the paper's edge)"
     if share >= RECT_SHARE and mask.sum() >= RECT_FILL * rw * rh:
         return f"the paper's rectangle ({100 * share:.0f} % of the photo, {100 * mask.sum() / (rw * rh):.0f} % of its box)"
-    filled = float(filled_outline(mask).mean())
+    filled = float(fill_from_border(mask).mean())  # the mask with its holes filled
     if filled >= FRAME_FILL and share < 0.5 * filled:
         return f"a frame of the page (its outline encloses {100 * filled:.0f} % of the photo)"
     return None
 
 
-def filled_outline(mask: np.ndarray) -> np.ndarray:
-    """Fill every hole of an (H, W) bool mask; (H, W) bool."""
-    import cv2
-    import numpy as np
-
-    cs, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-    out = np.zeros(mask.shape, np.uint8)
-    cv2.drawContours(out, cs, -1, 1, -1)
-    return out > 0
-
-
-def closure(rgb: np.ndarray, mask: np.ndarray) -> float:
-    """Share of an (H, W) bool mask's edge pixels darker than the paper just outside (on an outline)."""
+def edge_contrast(rgb: np.ndarray, mask: np.ndarray) -> tuple[float, float]:
+    """How an (H, W) bool mask's edge stands against the paper just outside it, in an (H, W, 3) photo:
+    the share of edge pixels darker than that paper (a closed outline: near 1), and the edge's median
+    darkness as a share of the paper's level (bold ink 0.26-0.66, faint 0.05-0.19)."""
     import cv2
     import numpy as np
 
     from tasks.image.ink import local_mean
 
     m8 = mask.astype(np.uint8)
-    edge = mask & (cv2.erode(m8, np.ones((3, 3), np.uint8)) == 0)
+    edge = mask & (cv2.erode(m8, np.ones((3, 3), np.uint8), iterations=2) == 0)
     if not edge.any():
-        return 0.0
+        return 0.0, 0.0
     dark = rgb.min(axis=2).astype(np.float32)
     outside = cv2.dilate(m8, np.ones((3, 3), np.uint8), iterations=3) == 0
-    paper = local_mean(dark, outside, 4.0)[0]
-    return float(((paper - dark) > 6.0)[edge].mean())
+    paper = np.maximum(local_mean(dark, outside, 4.0)[0], 1.0)
+    inkl = cv2.erode(dark, np.ones((3, 3), np.uint8))  # the stroke's darkest pixel next to the edge
+    closed = float(((paper - dark) > 6.0)[edge].mean())
+    return closed, float(np.median(np.clip((paper - inkl) / paper, 0, 1)[edge]))
 
 
-def pick(cands: dict[str, Segmentation], why: dict[str, str | None], rgb: np.ndarray | None = None
-         ) -> tuple[str | None, str]:
-    """Name the candidate to keep among those `why` lets pass (None if none), and how it was picked."""
+def pick(cands: dict[str, Segmentation], why: dict[str, str | None], rgb: np.ndarray) -> tuple[str | None, str]:
+    """Name the candidate of the (H, W, 3) photo to keep among those `why` lets pass (None if none), and how."""
     ok = [n for n in PREFERENCE if n in cands and why.get(n) is None]
     if not ok:
         return None, "nothing passed"
@@ -137,15 +131,21 @@ def pick(cands: dict[str, Segmentation], why: dict[str, str | None], rgb: np.nda
         for b in ok:
             if a != b and iou(cands[a].mask, cands[b].mask) >= AGREE_IOU:
                 return a, f"agrees with {b}"
-    if rgb is not None and "ink" in ok and boldness(rgb, cands["ink"].mask) >= BOLD_EDGE \
-            and closure(rgb, cands["ink"].mask) >= BOLD_CLOSURE:
+    contrast = {n: edge_contrast(rgb, cands[n].mask) for n in ok if n != "net"}
+    if "ink" in ok and contrast["ink"][1] >= BOLD_EDGE and contrast["ink"][0] >= BOLD_CLOSURE:
         return "ink", "no two agree; a bold closed outline"
     if "net" in ok:
         return "net", "no two agree; the network"
-    if rgb is None or len(ok) == 1:
-        return ok[0], "the only one" if len(ok) == 1 else "first"
-    best = max(ok, key=lambda n: closure(rgb, cands[n].mask))
+    best = max(ok, key=lambda n: contrast[n][0])
     return best, "no two agree; the most closed outline"
+
+
+def refusal(rgb: np.ndarray, seen: str) -> InputError:
+    """The one-line error for a photo in which no character was found: what was `seen`, what to do."""
+    h, w = rgb.shape[:2]
+    return InputError(f"drawing: could not find a character on the sheet of the {w}x{h} photo ({seen}); "
+                      "expected one drawing on light paper: give its mask with `mask = \"...\"` (0/255 PNG, "
+                      "the photo's size)")
 
 
 def describe(name: str, seg: Segmentation, why: str | None) -> str:
@@ -170,10 +170,7 @@ def segment_auto(rgb: np.ndarray, work_size: int = 1000, block: int = 51, offset
     sheet_share = float(find_sheet(small).mean())
     paper = float(np.median(small.min(axis=2)))
     if paper < PAPER_LEVEL:
-        h, w = rgb.shape[:2]
-        raise InputError(f"drawing: could not find a character on a sheet in the {w}x{h} photo (no paper: its "
-                         f"median level is {paper:.0f} of 255); expected one drawing on light paper: give its mask "
-                         "with `mask = \"...\"` (0/255 PNG, the photo's size)")
+        raise refusal(rgb, f"no paper: the photo's median level is {paper:.0f} of 255")
     cands: dict[str, Segmentation] = {}
     why: dict[str, str | None] = {}
 
@@ -192,26 +189,6 @@ def segment_auto(rgb: np.ndarray, work_size: int = 1000, block: int = 51, offset
     name, how = pick(cands, why, rgb)
     report = tuple(describe(n, cands[n], why[n]) for n in cands)
     if name is None:
-        h, w = rgb.shape[:2]
-        raise InputError(f"drawing: could not find a character on the sheet of the {w}x{h} photo "
-                         f"({'; '.join(report)}); expected one drawing on paper: give its mask with "
-                         f"`mask = \"...\"` (0/255 PNG, the photo's size)")
+        raise refusal(rgb, "; ".join(report))
     return Choice(cands[name], name, report + (f"kept {name}: {how}",))
 
-
-def boldness(rgb: np.ndarray, mask: np.ndarray) -> float:
-    """Median darkness of an (H, W) bool mask's edge against the paper just outside, 0..1 of the paper."""
-    import cv2
-    import numpy as np
-
-    from tasks.image.ink import local_mean
-
-    m8 = mask.astype(np.uint8)
-    edge = mask & (cv2.erode(m8, np.ones((3, 3), np.uint8), iterations=2) == 0)
-    if not edge.any():
-        return 0.0
-    dark = rgb.min(axis=2).astype(np.float32)
-    outside = cv2.dilate(m8, np.ones((3, 3), np.uint8), iterations=3) == 0
-    paper = np.maximum(local_mean(dark, outside, 4.0)[0], 1.0)
-    inkl = cv2.erode(dark, np.ones((3, 3), np.uint8))
-    return float(np.median(np.clip((paper - inkl) / paper, 0, 1)[edge]))
