@@ -8,7 +8,7 @@ JOBS   ?= 2
 VIEWER := spinup/viewer
 VIEWER_JS := $(VIEWER)/dist/viewer.js
 
-.PHONY: install viewer browser demo paper lint test test-all regress regress-update bench weights weights-keypoints weights-segment eval-contour clean-store
+.PHONY: install viewer browser demo paper lint test test-all regress regress-update bench weights weights-keypoints weights-segment weights-style eval-contour clean-store
 
 install: $(STAMP) $(VIEWER_JS)
 
@@ -85,6 +85,11 @@ weights: $(STAMP)
 	$(SPINUP) export workflows/contour_training.toml out/contour_training train eval
 	cp out/contour_training/train/train_contour/weights.pt tasks/weights/contour_ffc.pt
 	cat out/contour_training/eval/eval_contour/metrics.json
+
+# Reproduce the shipped style prior (tasks/weights/style_texture.pt, style_outline.pt): 32 synthetic characters
+# through the normal chain, then both U-Nets trained on all their keyframes (workflows/style_prior.toml).
+weights-style: $(STAMP)
+	$(PY) -m workflows.style_novel -j $(JOBS)
 
 # Reproduce the shipped keypoint-network weights (synth_photos -> train -> evaluate, all cached) and
 # pin their digest in tasks/common/shipped.py (prepare's cache key follows it).

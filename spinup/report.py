@@ -28,7 +28,7 @@ MAX_TEXT_BYTES = 20_000
 
 _STYLE = """
 body{font:14px/1.4 system-ui,sans-serif;margin:1.5em;color:#222;background:#fff}
-h1{font-size:1.5em}h2{font-size:1.25em;border-bottom:1px solid #ccc;margin-top:2em}
+h1{font-size:1.5em}.preview{background:#fff4d6;border:1px solid #e0b44c;padding:6px 10px}h2{font-size:1.25em;border-bottom:1px solid #ccc;margin-top:2em}
 table{border-collapse:collapse}td,th{border:1px solid #ddd;padding:2px 8px;text-align:left}
 .task{border:1px solid #ddd;border-radius:6px;padding:.6em;margin:.8em 0}
 .task h3{margin:.1em 0 .4em;font-size:1.05em}.meta{color:#666;font-size:.9em}
@@ -135,15 +135,28 @@ def _task_html(r: Row) -> str:
     return "\n".join(parts)
 
 
-def render_html(job_path: Path, rows: list[Row], panels: list[viewer.Panel] = (), live: bool = False) -> str:
+PREVIEW_NOTE = ("<p class='preview'><b>Preview.</b> The stylisation nets were not trained on these drawings: "
+                "they are the shipped style prior as it is (<code>preset = \"preview\"</code>, or 0 training "
+                "steps). Remove the preset for clips fine-tuned to each drawing's style.</p>")
+
+
+def is_preview(nodes) -> bool:
+    """Whether any of `nodes` is a style training with 0 steps: the clips come from the prior untouched."""
+    return any(n.task in ("train_texture", "train_outline") and getattr(n.params, "steps", 1) == 0 for n in nodes)
+
+
+def render_html(job_path: Path, rows: list[Row], panels: list[viewer.Panel] = (), live: bool = False,
+                preview: bool = False) -> str:
     """Return the report page for `rows` (and the characters' viewer `panels`), grouped by the first part
-    of each target; `live`: the viewer script is there."""
+    of each target; `live`: the viewer script is there; `preview`: say the nets are the untrained prior."""
     groups: dict[str, list[Row]] = {}
     for r in rows:
         groups.setdefault(r.target.split("/")[0], []).append(r)
     by_char = {p.character: p for p in panels}
     body = [f"<h1>spinup report</h1><p class='meta'>job {_e(job_path)} · {len(rows)} tasks, "
             f"{sum(r.built for r in rows)} built</p>"]
+    if preview:
+        body.append(PREVIEW_NOTE)
     if panels:
         body.append(f"<p>{viewer.NOTE}</p>")
     body += [_summary(rows), "<p>" + " · ".join(f"<a href='#g-{_e(g)}'>{_e(g)}</a>" for g in groups) + "</p>"]
@@ -183,5 +196,5 @@ def write_report(loaded, store, dest: Path) -> Report:
     panels = viewer.collect_panels(loaded, store, dest, done)
     live = bool(panels) and viewer.copy_bundle(dest)
     # atomic, never through a symlink
-    page = write_file(dest / "index.html", render_html(loaded.job.path, rows, panels, live))
+    page = write_file(dest / "index.html", render_html(loaded.job.path, rows, panels, live, is_preview(loaded.nodes)))
     return Report(page, rows, panels, live or not panels)

@@ -36,6 +36,8 @@ STAGES: dict[str, str] = {
     "render": "tasks.render.render",
     "train_texture": "tasks.style.train_texture",
     "train_outline": "tasks.style.train_outline",
+    "train_style_prior": "tasks.style.train_prior",
+    "outline_stroke": "tasks.style.outline_stroke",
     "stylize": "tasks.style.stylize",
     "encode": "tasks.style.encode",
     "synth_bipeds": "tasks.synth.synth_bipeds",

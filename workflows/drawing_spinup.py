@@ -39,6 +39,8 @@ EXPORTS = {"encode": {"animation.gif": "animations/{target}.gif", "animation.mp4
 VIEWER = {"drawing": ("prepare", "drawing.png"), "model": ("retarget", "animated.glb"),
           "clip": ("encode", "animation.mp4"), "up": "-z", "colours": "srgb"}
 SHIPPED_WEIGHTS = Path(__file__).resolve().parents[1] / "tasks" / "weights" / "contour_ffc.pt"
+# The style prior (`make weights-style`): per-character training starts from these, preset "preview" keeps them.
+STYLE_PRIOR = {role: SHIPPED_WEIGHTS.with_name(f"style_{role}.pt") for role in ("texture", "outline")}
 
 
 class Options(BaseModel):
@@ -48,6 +50,25 @@ class Options(BaseModel):
     contour_weights: Path | None = Field(None, description="FFC weights file (default: the shipped one)")
     perceptual_weights: Path | None = Field(None, description="local VGG19 weights for the stylisation's perceptual "
                                             "loss (default: none; see train_texture's `perceptual`)")
+    style_prior: str = Field("shipped", description='U-Net weights per-character training starts from: "shipped" '
+                             '(tasks/weights/style_*.pt), "none" (from zero), or a folder holding texture.pt and '
+                             'outline.pt')
+
+
+def style_priors(job: Job, opts: Options) -> dict[str, Source | None]:
+    """The prior weights of each style net as task inputs, {"texture": Source | None, "outline": ...}."""
+    if opts.style_prior == "none":
+        return {"texture": None, "outline": None}
+    if opts.style_prior == "shipped":  # absent only while `make weights-style` builds them
+        return {r: Source(p, "options.style_prior") if p.is_file() else None for r, p in STYLE_PRIOR.items()}
+    out = {}
+    for role in STYLE_PRIOR:
+        path = job.resolve(opts.style_prior) / f"{role}.pt"
+        if not path.is_file():
+            raise JobError(f"{job.path}: key 'options.style_prior': {path} not found; expected a folder holding "
+                           "texture.pt and outline.pt (train_style_prior weights), \"shipped\" or \"none\"")
+        out[role] = Source(path, "options.style_prior")
+    return out
 
 
 def contour_node(g: Graph, job: Job, opts: Options, ch: Character, prep: Node) -> Node | None:
@@ -109,6 +130,7 @@ class CharacterNodes:
     texture: Node
     outline: Node
     rest: Node  # the stylised rest-pose keyframe: style preservation is judged on it
+    strokes: Node | None = None  # the drawing's outline stroke (outline_stroke), which stylize lays along G_edge
     index: int = 0  # the character's position in the job file
 
 
@@ -126,12 +148,17 @@ def character_chain(g: Graph, job: Job, opts: Options, i: int, ch: Character) ->
         vgg = Source(job.resolve(opts.perceptual_weights), "options.perceptual_weights")
         if not vgg.path.is_file():
             raise JobError(f"{job.path}: key 'options.perceptual_weights': file not found: {vgg.path}")
-    tex = g.add("train_texture", ch.name, job.params_for("train_texture", ch.params), keyframe=key, inpainted=inp,
-                vgg=vgg)
-    outl = g.add("train_outline", ch.name, job.params_for("train_outline", ch.params), keyframe=key, prepared=prep,
-                 texture=tex, vgg=vgg)
-    rest = g.add("stylize", ch.name, job.params_for("stylize", ch.params), frames=key, texture=tex, outline=outl)
-    return CharacterNodes(prep, inp, mesh, rig, key, tex, outl, rest, i)
+    prior = style_priors(job, opts)
+    tp, op = job.params_for("train_texture", ch.params), job.params_for("train_outline", ch.params)
+    tex = g.add("train_texture", ch.name, tp, keyframe=key, inpainted=inp, vgg=vgg,
+                prior=prior["texture"] if tp.from_prior else None)
+    outl = g.add("train_outline", ch.name, op, keyframe=key, prepared=prep, texture=tex, vgg=vgg,
+                 prior=prior["outline"] if op.from_prior else None)
+    strokes = g.add("outline_stroke", ch.name, job.params_for("outline_stroke", ch.params), keyframe=key,
+                    prepared=prep)
+    rest = g.add("stylize", ch.name, job.params_for("stylize", ch.params), frames=key, texture=tex, outline=outl,
+                 strokes=strokes)
+    return CharacterNodes(prep, inp, mesh, rig, key, tex, outl, rest, strokes=strokes, index=i)
 
 
 def motion_chain(g: Graph, job: Job, c: CharacterNodes, ch: Character, m: Motion, i: int, motion: Node
@@ -149,7 +176,7 @@ def motion_chain(g: Graph, job: Job, c: CharacterNodes, ch: Character, m: Motion
         frames = g.add("render", where, job.params_for("render", ch.params, m.params, camera),
                        mesh=c.mesh, rig=c.rig, animation=anim)
         styl = g.add("stylize", where, job.params_for("stylize", ch.params, m.params), frames=frames,
-                     texture=c.texture, outline=c.outline)
+                     texture=c.texture, outline=c.outline, strokes=c.strokes)
         clip = g.add("encode", where, job.params_for("encode", ch.params, m.params), stylized=styl, frames=frames,
                      prepared=c.prepared)
         out[target].append(clip)

@@ -189,17 +189,19 @@ def _ric_variant(g: Graph, job: Job, opts: PaperOptions, c, ch, head_down: tuple
     front_only = job.model_copy(update={"cameras": [next(k for k in job.cameras if k.name == front)]})
     enc = motion_chain(g, front_only, c, ch, m, 0, motion)[f"{ch.name}/{m.name}/{front}"][0]
     where = f"{ch.name}/ric-{opts.ab3_ric}"
-    ric = {"train_texture": {"ric": opts.ab3_ric}}
-    tex = g.add("train_texture", where, job.params_for("train_texture", ch.params, ric), **c.texture.inputs)
+    ric = {"train_texture": {"ric": opts.ab3_ric, "from_prior": False}}  # the prior is a plain-conv net
+    tex = g.add("train_texture", where, job.params_for("train_texture", ch.params, ric),
+                **{**c.texture.inputs, "prior": None})
     outl = g.add("train_outline", where, c.outline.params, **{**c.outline.inputs, "texture": tex})
     plain = enc.inputs["stylized"]
     col["ab3_prep"].append(c.prepared)
     col["ab3_plain_rest"].append(c.rest)
-    col["ab3_ric_rest"].append(g.add("stylize", where, c.rest.params, frames=c.keyframe, texture=tex, outline=outl))
+    col["ab3_ric_rest"].append(g.add("stylize", where, c.rest.params, frames=c.keyframe, texture=tex, outline=outl,
+                                     strokes=c.strokes))
     col["ab3_render"].append(enc.inputs["frames"])
     col["ab3_plain"].append(plain)
     col["ab3_ric"].append(g.add("stylize", f"{plain.target}/ric-{opts.ab3_ric}", plain.params,
-                                frames=plain.inputs["frames"], texture=tex, outline=outl))
+                                frames=plain.inputs["frames"], texture=tex, outline=outl, strokes=c.strokes))
 
 
 def _single_network(g: Graph, job: Job, c, ch, clips: dict[str, Node], motion_name: str,
@@ -209,12 +211,13 @@ def _single_network(g: Graph, job: Job, c, ch, clips: dict[str, Node], motion_na
     where = f"{ch.name}/single-network"
     params = job.params_for("train_outline", ch.params, {"train_outline": {"source": "render"}})
     net = g.add("train_outline", where, params, **{**c.outline.inputs, "texture": None})
-    two, one = [c.rest], [g.add("stylize", where, c.rest.params, frames=c.keyframe, texture=None, outline=net)]
+    two, one = [c.rest], [g.add("stylize", where, c.rest.params, frames=c.keyframe, texture=None, outline=net,
+                                strokes=c.strokes)]
     for cam in (n for n in _cameras(job) if n is not None):
         styl = clips[f"{motion_name}/{cam}"].inputs["stylized"]
         two.append(styl)
         one.append(g.add("stylize", f"{styl.target}/single-network", styl.params, frames=styl.inputs["frames"],
-                         texture=None, outline=net))
+                         texture=None, outline=net, strokes=c.strokes))
     col["single_prep"].append(c.prepared)
     col["two_stage"].extend(two)
     col["single"].extend(one)
@@ -227,7 +230,8 @@ def _low_edges(g, job, opts, ch, c, clips, motion_name, camera, col) -> None:
     params = frames.params.model_copy(update={"sobel_threshold": opts.low_edge_threshold})
     where = f"{frames.target}/low-edge-threshold"
     low = g.add("render", where, params, **frames.inputs)
-    styl = g.add("stylize", where, enc.inputs["stylized"].params, frames=low, texture=c.texture, outline=c.outline)
+    styl = g.add("stylize", where, enc.inputs["stylized"].params, frames=low, texture=c.texture, outline=c.outline,
+                 strokes=c.strokes)
     col["fail_normal_render"].append(frames)
     col["fail_normal"].append(enc)
     col["fail_low_render"].append(low)

@@ -18,18 +18,25 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         "render": {"edges": "depth_canny"},
         "train_texture": {"width": 32, "blocks": 7, "k_outer": 7, "smoothers": 2, "residual": False, "steps": 10000,
                           "batch": 40, "lr": 4e-4, "weight_decay": 1e-5, "w_l1": 4.0, "w_adv": 0.5, "w_perc": 6.0,
-                          "perceptual": "random", "holdout": 0.0, "rot90": False, "bf16": False, "ric": "all"},
+                          "perceptual": "random", "holdout": 0.0, "rot90": False, "bf16": False, "ric": "all",
+                          "from_prior": False},
         "train_outline": {"width": 32, "blocks": 7, "k_outer": 7, "smoothers": 2, "residual": False, "steps": 10000,
                           "batch": 40, "lr": 4e-4, "weight_decay": 1e-5, "w_l1": 4.0, "w_adv": 0.5, "w_perc": 6.0,
                           "perceptual": "random", "holdout": 0.0, "rot90": False, "bf16": False, "ric": "none",
-                          "overlap": True},
+                          "overlap": True, "from_prior": False},
     },
     # Narrower U-Nets (widths 4…16 instead of 8…32): inference 3.6x and a training step 1.9x faster on
     # this CPU, the same novel-view score, but 0.2-1.2 dB lower rest-frame PSNR on the bundled
     # drawings (docs/speed.md, "2026-12-17: a renderer without Blender").
     "fast": {
-        "train_texture": {"width": 4},
-        "train_outline": {"width": 4},
+        "train_texture": {"width": 4, "from_prior": False},  # the prior is a width-8 net
+        "train_outline": {"width": 4, "from_prior": False},
+    },
+    # No per-character training: both U-Nets are the shipped style prior as it is (tasks/weights/style_*.pt),
+    # so a never-seen drawing gets its first stylised clip in seconds; the report says it is a preview.
+    "preview": {
+        "train_texture": {"steps": 0},
+        "train_outline": {"steps": 0},
     },
     # Small images for end-to-end tests: every stage runs, in seconds.
     "tiny": {

@@ -15,6 +15,7 @@ seeds = "100000:100008"   # held-out synthetic seeds A:B (training of the shippe
 chunk = 8                 # characters per generator task
 data = "DIR"              # the exported synth_seed outputs, DIR/<seed:06d>/ (set by `spinup eval style --novel`)
 contour = "ffc"           # contour detector of the chain, as workflows.drawing_spinup
+style_prior = "shipped"   # the chain's style prior, as workflows.drawing_spinup ("none": from zero)
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ class Options(HeldoutOptions):
     chunk: int = Field(8, ge=1, le=1000, description="characters per generator task, count")
     data: str | None = Field(None, description="folder of exported synth_seed outputs <seed:06d>/ (phase 2)")
     contour: Literal["ffc", "baseline", "none"] = Field("ffc", description="contour-line detector of the chain")
+    style_prior: str = Field("shipped", description='style prior of the chain: "shipped", "none" or a folder')
 
 
 def seed_nodes(g: Graph, job: Job, opts: Options) -> dict[int, Node]:
@@ -76,7 +78,7 @@ def novel_views(g: Graph, job: Job, c: drawing_spinup.CharacterNodes, ch: Charac
         frames.append(g.add("render", where, job.params_for("render", ch.params, camera), mesh=c.mesh, rig=c.rig,
                             animation=poses[pose]))
         styl.append(g.add("stylize", where, job.params_for("stylize", ch.params), frames=frames[-1],
-                          texture=c.texture, outline=c.outline))
+                          texture=c.texture, outline=c.outline, strokes=c.strokes))
     return g.add("score_style_novel", ch.name, job.params_for("score_style_novel", {"score_style_novel": {
         "views": VIEWS}}), seed=seed, frames=frames, stylized=styl)
 
@@ -96,19 +98,32 @@ def build(job: Job) -> Graph:
     g.target("data", list(seeds.values()))
     if opts.data is None:
         return g
-    data, chain = job.resolve(opts.data), drawing_spinup.Options(contour=opts.contour)
-    scores = []
+    data, chain = job.resolve(opts.data), drawing_spinup.Options(contour=opts.contour, style_prior=opts.style_prior)
+    scores, chars = [], []
     for i, (s, seed) in enumerate(seeds.items()):
         ch = character(job, data, s)
-        c = drawing_spinup.character_chain(g, job, chain, i, ch)
-        scores.append(novel_views(g, job, c, ch, seed))
+        chars.append(drawing_spinup.character_chain(g, job, chain, i, ch))
+        scores.append(novel_views(g, job, chars[-1], ch, seed))
         g.target(ch.name, [scores[-1]])
     g.target("novel", [g.add("eval_style_novel", "novel", job.params_for("eval_style_novel"), scores=scores)])
+    g.target("prior", prior_nodes(g, job, chars))
     return g
 
 
-def novel(store, executor, on_event, *, job: Path | None, seeds: str | None, sheet: Path | None) -> dict[str, Any]:
-    """Run both phases through the engine; return the pooled scores (and write the sheet, PNG or JPEG)."""
+def prior_nodes(g: Graph, job: Job, chars: list[drawing_spinup.CharacterNodes]) -> list[Node]:
+    """Add the style prior's two trainings over every character's rest keyframe; return [texture, outline]."""
+    keys = [c.keyframe for c in chars]
+    tex = g.add("train_style_prior", "prior/texture", job.params_for("train_style_prior", {"train_style_prior": {
+        "role": "texture"}}), keyframes=keys, targets=[c.inpainted for c in chars])
+    outl = g.add("train_style_prior", "prior/outline", job.params_for("train_style_prior", {"train_style_prior": {
+        "role": "outline"}}), keyframes=keys, targets=[c.prepared for c in chars], texture=tex)
+    return [tex, outl]
+
+
+def novel(store, executor, on_event, *, job: Path | None, seeds: str | None, sheet: Path | None,
+          target: str = "novel") -> dict[str, Any]:
+    """Run both phases through the engine; return the pooled scores (and write the sheet, PNG or JPEG), or
+    with `target = "prior"` {"texture", "outline": the train_style_prior outcomes}."""
     import tempfile
     import time
 
@@ -127,7 +142,9 @@ def novel(store, executor, on_event, *, job: Path | None, seeds: str | None, she
                 d.mkdir(parents=True)
                 store.objects.materialize({k: v for k, v in o.outputs["entries"].items() if k in SEED_FILES}, d,
                                           link=False)
-        done = make_all(store, executor, on_event, runs.load(path, ["novel"], options={**options, "data": tmp}))
+        done = make_all(store, executor, on_event, runs.load(path, [target], options={**options, "data": tmp}))
+    if target == "prior":
+        return {o.node.target.split("/")[1]: o for o in done.values() if o.node.task == "train_style_prior"}
     o = next(o for o in done.values() if o.node.task == "eval_style_novel")
     doc = {"job": str(path), "seeds": options.get("seeds", Options().seeds), **read_json(store, o, "metrics.json"),
            "wall_s": round(time.monotonic() - t0, 1),
@@ -147,12 +164,54 @@ def novel_table(doc: dict[str, Any]) -> str:
     heads = {"plain": "F", "dark_edges": "F + edges", "stylized": "O"}
     lines = [f"held-out views of synthetic characters (seeds {doc['seeds']}, n={doc['count']}), mean over seeds; "
              "inside the target's mask: PSNR dB / SSIM; stroke F1 (2 px) vs the generator's contour strokes",
-             f"{'view':<14}{'mask IoU':>9}" + "".join(f"{heads[m]:>24}" for m in METHODS) + f"{'F1 ceiling':>11}"]
+             f"{'view':<14}{'mask IoU':>9}" + "".join(f"{heads[m]:>24}" for m in METHODS) + f"{'F1 ceiling':>11}"
+             + f"{'false ink O':>12}"]
     for v in doc["views"]:
         r = doc["mean"][v]
         lines.append(f"{v:<14}{r['alignment']['mask_iou']:>9.3f}" + "".join(
             f"{r[m]['psnr']:>9.2f} /{r[m]['ssim']:>6.3f} /{r[m]['stroke_f1']:>6.3f}" for m in METHODS)
-            + f"{r['stroke_ceiling']['f1']:>11.3f}")
+            + f"{r['stroke_ceiling']['f1']:>11.3f}" + f"{100 * r['stylized'].get('false_ink', 0.0):>11.2f}%")
     lines.append("mask IoU: render's mask vs the view's silhouette after the fitted similarity; F1 ceiling: the same "
-                 f"dark-pixel detector on the target itself; {doc['wall_s']:.0f} s wall, {doc['ran']} tasks ran")
+                 "dark-pixel detector on the target itself; false ink: share of the character darker than F by 40 "
+                 f"levels, 3 px (per 256) from any G_edge; {doc['wall_s']:.0f} s wall, {doc['ran']} tasks ran")
     return "\n".join(lines)
+
+
+PRIOR_JOB = JOB.with_name("style_prior.toml")
+
+
+def main(argv: list[str] | None = None) -> None:
+    """`make weights-style`: build the style prior through the engine and copy it to tasks/weights/."""
+    import argparse
+
+    from spinup.console import Console
+    from spinup.executors import LocalExecutor
+    from store import Store
+    from store.outfiles import copy_file
+
+    ap = argparse.ArgumentParser(prog="python -m workflows.style_novel", description=main.__doc__)
+    ap.add_argument("--store", type=Path, default=None, help="artifact store (default: $SPINUP_STORE or .spinup)")
+    ap.add_argument("-j", "--jobs", type=int, default=2)
+    ap.add_argument("--job", type=Path, default=PRIOR_JOB, help="the prior's job (default workflows/style_prior.toml)")
+    ap.add_argument("--out", type=Path, default=None, help="write texture.pt and outline.pt here instead of "
+                    "tasks/weights/style_*.pt")
+    args = ap.parse_args(argv)
+    store = Store(args.store).init()
+    console, executor = Console(quiet_cached=True), LocalExecutor(args.jobs)
+    try:
+        done = novel(store, executor, console, job=args.job, seeds=None, sheet=None, target="prior")
+    finally:
+        console.close()
+        executor.close()
+    import tempfile
+
+    for role, o in sorted(done.items()):
+        with tempfile.TemporaryDirectory() as tmp:
+            store.objects.materialize({"weights.pt": o.outputs["entries"]["weights.pt"]}, Path(tmp), link=False)
+            dest = args.out / f"{role}.pt" if args.out else drawing_spinup.STYLE_PRIOR[role]
+            copy_file(Path(tmp) / "weights.pt", dest)
+        print(f"{role}: {dest}")
+
+
+if __name__ == "__main__":
+    main()

@@ -51,7 +51,7 @@ def score_view(view: Path, frames: Path, stylized: Path, tol: float) -> tuple[di
     from tasks.common.raster import read_mask
     from tasks.common.scores import iou
     from tasks.evaluation.novel_scores import STROKE_WINDOW, fit_similarity, stroke_f1, stroke_pixels, view_scores, warp
-    from tasks.evaluation.style_scores import dark_edges
+    from tasks.evaluation.style_scores import dark_edges, false_ink
 
     target = _read_rgb(view / "drawing.png")
     tmask, sil = read_mask(view / "mask.png", "view mask"), read_mask(view / "silhouette.png", "view silhouette")
@@ -66,7 +66,8 @@ def score_view(view: Path, frames: Path, stylized: Path, tol: float) -> tuple[di
     shape = sil.shape
     window = max(3, round(STROKE_WINDOW * shape[0] / 256)) | 1
     warped = {k: warp(v, sim, shape) for k, v in images.items()}
-    doc = {k: view_scores(v, target, tmask, strokes, tol, window) for k, v in warped.items()}
+    doc = {k: {**view_scores(v, target, tmask, strokes, tol, window),
+               "false_ink": false_ink(images[k], flat, f.edge, f.mask)} for k, v in warped.items()}
     doc["alignment"] = {"mask_iou": round(iou(warp(f.mask, sim, shape), sil), 4), "scale": round(sim.scale, 5)}
     doc["stroke_ceiling"] = stroke_f1(stroke_pixels(target, tmask, window), strokes, tol)  # the detector on the target
     return doc, [target] + [warped[k] for k in METHODS]

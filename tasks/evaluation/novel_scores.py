@@ -71,12 +71,9 @@ def warp(img: np.ndarray, sim: Similarity, shape: tuple[int, int], fill: int = 2
 def stroke_pixels(rgb: np.ndarray, region: np.ndarray, window: int = STROKE_WINDOW) -> np.ndarray:
     """Dark stroke pixels of an (H, W, 3) uint8 image inside (H, W) bool `region`: luminance (BT.601)
     at least STROKE_DROP levels and at most STROKE_RATIO x below its `window`-pixel median; (H, W) bool."""
-    import cv2
-    import numpy as np
+    from tasks.style.outline_stroke import dark_pixels
 
-    y = (rgb.astype(np.float32) @ np.array([0.299, 0.587, 0.114], np.float32))
-    base = cv2.medianBlur(np.clip(y, 0, 255).astype(np.uint8), window | 1).astype(np.float32)
-    return region & (y <= base - STROKE_DROP) & (y <= STROKE_RATIO * base)
+    return dark_pixels(rgb, region, window, STROKE_DROP, STROKE_RATIO)
 
 
 def stroke_f1(pred: np.ndarray, truth: np.ndarray, tol: float = 2.0) -> dict[str, float]:

@@ -33,6 +33,24 @@ def dark_edges(color: np.ndarray, edge: np.ndarray) -> np.ndarray:
     return np.where(lines[..., None], np.uint8(DARK_EDGE_LEVEL), color)
 
 
+FALSE_INK_DIST = 3.0    # farther than this from every G_edge (a stroke's width and a pixel), pixels per 256
+FALSE_INK_DROP = 40.0   # ... and this much darker than the flat render F, 8-bit luminance levels
+
+
+def false_ink(img: np.ndarray, flat: np.ndarray, edge: np.ndarray, mask: np.ndarray) -> float:
+    """Share of the (S, S) bool `mask` where (S, S, 3) uint8 `img` is FALSE_INK_DROP levels darker than the
+    flat render `flat` though farther than FALSE_INK_DIST (scaled by S / 256) from any (S, S) bool `edge`
+    pixel: dark paint where no outline can be, as a fraction of the character's area."""
+
+    from tasks.style.outline_stroke import edge_distance, luminance
+
+    if not mask.any():
+        return 0.0
+    far = mask & (edge_distance(edge) > FALSE_INK_DIST * mask.shape[0] / 256)
+    dark = (luminance(flat) - luminance(img)) >= FALSE_INK_DROP
+    return round(float((far & dark).sum() / mask.sum()), 5)
+
+
 def rest_scores(prepared: Path, inpainted: Path, keyframe: Path, stylized: Path) -> dict[str, dict[str, float]]:
     """Score the unstylised keyframe F, F with plain dark edges, the texture stage O' and the stylised O
     against the drawing."""

@@ -129,8 +129,10 @@ def _null_progress(items: Iterable, total: int | None = None, label: str = "") -
 
 def train_patches(net_config: dict, x: np.ndarray, y: np.ndarray, centres: np.ndarray, settings: dict,
                   progress: Callable[..., Iterable] = _null_progress, vgg_state: dict | None = None,
-                  log: Callable[[dict], None] | None = None) -> tuple[Any, dict]:
+                  log: Callable[[dict], None] | None = None, init: dict | None = None) -> tuple[Any, dict]:
     """Train a style U-Net on one keyframe pair; returns (best model in eval mode, report dict).
+
+    `init`: a state dict of the same config to start from (a style prior); with it, 0 steps keep it as is.
 
     x (C, H, W) guidance, y (3, H, W) target (float32, see module doc), centres (N, 2) from
     patch_centres; `settings` overrides TRAIN_DEFAULTS; `progress(iterable, total, label)` as
@@ -161,13 +163,18 @@ def train_patches(net_config: dict, x: np.ndarray, y: np.ndarray, centres: np.nd
     train_c, val_c, held = split_holdout(centres, (h, w), p, int(s["tile"]), float(s["holdout"]), rng)
     if len(train_c) == 0:
         raise InputError("keyframe: no patch centre left for training; expected a non-empty mask")
+    if int(s["steps"]) == 0 and init is None:
+        raise InputError("steps = 0 without a style prior; expected at least one step, or prior weights to keep")
     if len(val_c):
         val_c = val_c[rng.choice(len(val_c), size=min(len(val_c), int(s["val_patches"])), replace=False)]
     xt = torch.from_numpy(np.ascontiguousarray(x, np.float32))
     yt = torch.from_numpy(np.ascontiguousarray(y, np.float32))
     cl = torch.channels_last
 
-    model = build(**net_config).to(device=device, memory_format=cl)
+    model = build(**net_config)
+    if init is not None:
+        model.load_state_dict(init)
+    model = model.to(device=device, memory_format=cl)
     opt = torch.optim.Adam(model.parameters(), lr=s["lr"], betas=(s["beta1"], s["beta2"]), weight_decay=s["weight_decay"])
     disc = d_opt = None
     if s["w_adv"] > 0:
@@ -192,6 +199,8 @@ def train_patches(net_config: dict, x: np.ndarray, y: np.ndarray, centres: np.nd
 
     curve: list[dict] = []
     best = {"loss": math.inf, "step": 0, "state": None}
+    if init is not None and len(val_c):  # the prior itself is the state to beat
+        best.update(loss=val_loss(), state=copy.deepcopy(model.state_dict()))
     bad = 0
     window: dict[str, list[float]] = {"l1": [], "adv": [], "perc": [], "d": []}
     t_train = time.perf_counter()
@@ -263,7 +272,7 @@ def train_patches(net_config: dict, x: np.ndarray, y: np.ndarray, centres: np.nd
         "config": model.config, "settings": s, "parameters": n_parameters(model), "device": device,
         "threads": torch.get_num_threads(), "train_centres": int(len(train_c)), "val_patches": int(len(val_c)),
         "held_out_fraction_of_mask": round(float(held[tuple(centres.T)].mean()) if len(centres) else 0.0, 4),
-        "steps": steps_done, "stopped": stopped, "best_step": best["step"],
+        "steps": steps_done, "stopped": stopped, "from_prior": init is not None, "best_step": best["step"],
         "best_val_l1": None if best["state"] is None else round(best["loss"], 5),
         "train_seconds": round(train_seconds, 2), "val_seconds": round(val_seconds, 2),
         "steps_per_second": round(steps_done / max(train_seconds, 1e-9), 3),
@@ -360,6 +369,24 @@ def load_weights(path, role: str):  # -> torch.nn.Module (fused, eval, channels-
     expected = f"expected a weights.pt written by train_texture / train_outline (format {FORMAT!r})"
     model, _ = load_network(path, role, FORMAT, "spinup style U-Net", expected, build)
     return prepare_for_inference(model)
+
+
+def prior_state(path, config: dict, role: str) -> dict:
+    """The state dict of style prior weights `path` (a weights.pt or a directory holding one) for a net of
+    `config`; InputError (one line) when the prior was trained for another shape."""
+    from tasks.common.torch_model import load_network
+    from tasks.style.style_net import FORMAT, build
+
+    expected = f"expected a weights.pt written by train_style_prior (format {FORMAT!r})"
+    model, doc = load_network(path, role, FORMAT, "spinup style U-Net", expected, build)
+    want = {k: list(v) if isinstance(v, tuple) else v for k, v in build(**config).config.items()}
+    got = {k: list(v) if isinstance(v, tuple) else v for k, v in doc["config"].items()}
+    if want != got:
+        diff = sorted(k for k in set(want) | set(got) if want.get(k) != got.get(k))
+        raise InputError(f"{role}: the prior's net differs in {', '.join(diff)} "
+                         f"({', '.join(f'{k}={got.get(k)}' for k in diff)}); expected the net these params describe "
+                         f"({', '.join(f'{k}={want.get(k)}' for k in diff)}), or options.style_prior = \"none\"")
+    return model.state_dict()
 
 
 def read_vgg(path) -> dict:

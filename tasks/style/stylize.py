@@ -4,7 +4,10 @@ Inputs: `frames` = a render output directory (frames.json + N frames, tasks.comm
 `texture`, `outline` = the train_texture and train_outline outputs. For frame i it writes
 frames/{i:04d}_texture.png (O' = U_texture(F, G_mask, G_pos), RGB) and frames/{i:04d}_stylized.png
 (O = U_outline(O' + G_edge, G_mask, G_pos), RGBA, alpha = the frame mask grown by `alpha_grow`
-pixels), plus stylized.json {count, size, fps}. Frames go through the nets `batch` at a time, in clip
+pixels), plus stylized.json {count, size, fps}. With `strokes` (an outline_stroke output), O's outlines
+are gated by G_edge (tasks.style.outline_stroke): the drawing's stroke is laid along every edge, half of
+it beyond the silhouette (the alpha grows with it, anti-aliased), and dark paint far from any edge
+is taken back to O'. Frames go through the nets `batch` at a time, in clip
 order; with `temporal` > 0 each O is blended with the previous frame's along the surface
 (tasks.style.temporal), away from G_edge, so texture strokes stay put instead of shimmering.
 Without `texture`, `outline` must be a single network (train_outline `source = "render"`): O' = F.
@@ -36,6 +39,10 @@ class StylizeParams(Params):
                                 "pixels of the drawing")
     alpha_grow: int = Field(0, ge=0, description="dilate the frame mask by this much for the alpha of O (strokes "
                                                   "overhang the silhouette), pixels")
+    outline: float = Field(1.0, ge=0, le=1, description="share of the drawing's stroke colour laid along G_edge "
+                           "where the nets painted lighter (needs the `strokes` input; 0 = the nets alone), fraction")
+    false_ink: bool = Field(True, description="take back to O' the paint O darkens farther than a stroke from any "
+                            "G_edge (needs `strokes`), flag")
 
 
 def stylize_frames(tex, outl, frames: list, bf16: bool = False, batch: int = 2, crop: int | None = None):
@@ -69,14 +76,17 @@ def _single(outline: Path) -> bool:
     return doc.is_file() and json.loads(doc.read_text()).get("source") == "render"
 
 
-@task(params=StylizeParams, inputs=("frames", "outline"), optional=("texture",), outputs=("stylized.json",),
+@task(params=StylizeParams, inputs=("frames", "outline"), optional=("texture", "strokes"), outputs=("stylized.json",),
       libraries=("torch", "numpy", "opencv-contrib-python-headless"))
-def stylize(ctx: TaskContext, params: StylizeParams, frames: Path, texture: Path | None, outline: Path) -> None:
-    """Stylise every frame of `frames` with the trained U_texture and U_outline; write PNGs and stylized.json."""
+def stylize(ctx: TaskContext, params: StylizeParams, frames: Path, texture: Path | None, outline: Path,
+            strokes: Path | None = None) -> None:
+    """Stylise every frame of `frames` with the trained U_texture and U_outline, their outlines gated by G_edge
+    with the drawing's stroke (`strokes`, an outline_stroke output); write PNGs and stylized.json."""
     import cv2
     import numpy as np
 
     from tasks.common.frames import read_frame, read_index, rest_points, write_fast_png
+    from tasks.style.outline_stroke import draw_outline, read_stroke
     from tasks.style.style_net import warn_bf16
     from tasks.style.style_training import load_weights
     from tasks.style.temporal import stabilise
@@ -95,6 +105,7 @@ def stylize(ctx: TaskContext, params: StylizeParams, frames: Path, texture: Path
                          "for the two stages")
     tex = None if texture is None else load_weights(texture, "texture")
     outl = load_weights(outline, "outline")
+    stroke = read_stroke(strokes)
     out = ctx.out / "frames"
     out.mkdir(parents=True, exist_ok=True)
     starts = range(0, count, params.batch)
@@ -107,7 +118,10 @@ def stylize(ctx: TaskContext, params: StylizeParams, frames: Path, texture: Path
             if params.temporal:
                 b, memory = stabilise(b, rest_points(f) * side, f.mask, f.edge, memory, params.temporal,
                                       params.temporal_tol, params.temporal_band)
-            alpha = f.mask.astype(np.uint8) * 255
+            if stroke is not None:
+                b, alpha = draw_outline(b, a, f.edge, f.mask, f.rest_z, stroke, params.outline, params.false_ink)
+            else:
+                alpha = f.mask.astype(np.uint8) * 255
             if params.alpha_grow:
                 alpha = cv2.dilate(alpha, kernel)
             write_fast_png(out / f"{i:04d}_texture.png", a)

@@ -76,11 +76,11 @@ if TYPE_CHECKING:
 PAPER_OUTLINE = dict(PAPER_COMMON, ric="none", overlap=True)  # the authors' settings: TrainOutlineParams(**PAPER_OUTLINE)
 
 
-@task(params=TrainOutlineParams, inputs=("keyframe", "prepared"), optional=("texture", "vgg"),
+@task(params=TrainOutlineParams, inputs=("keyframe", "prepared"), optional=("texture", "vgg", "prior"),
       outputs=("weights.pt", "train.json", "preview.png"), libraries=("torch", "numpy", "scipy",
                                                                       "opencv-contrib-python-headless"))
 def train_outline(ctx: TaskContext, params: TrainOutlineParams, keyframe: Path, prepared: Path,
-                  texture: Path | None = None, vgg: Path | None = None) -> None:
+                  texture: Path | None = None, vgg: Path | None = None, prior: Path | None = None) -> None:
     """Train U_outline on keyframe frame 0: (U_texture(F) + G_edge, G_mask, G_pos) → drawing.png.
 
     With `source = "render"` the image it reads is F itself (one network, no texture stage)."""
@@ -114,7 +114,7 @@ def train_outline(ctx: TaskContext, params: TrainOutlineParams, keyframe: Path, 
     if params.overlap:
         x, y, centres = with_overlap(x, y, frame.mask, frame.mask | dmask, centres)
         shown = np.concatenate([shown, over_rotated(shown.transpose(2, 0, 1), frame.mask).transpose(1, 2, 0)], 1)
-    run_training(ctx, params, x, y, centres, vgg, [shown])
+    run_training(ctx, params, x, y, centres, vgg, [shown], prior)
     if params.source == "render":  # stylize reads this to run the net alone
         report = json.loads((ctx.out / "train.json").read_text())
         (ctx.out / "train.json").write_text(json.dumps({**report, "source": "render"}, indent=2) + "\n")

@@ -37,7 +37,8 @@ class StyleTrainParams(Params):
         "none", description="RIC convs: nowhere, below full resolution, or in every conv but the head, choice")
     ric_rank: int = Field(0, ge=0, le=15, description="RIC implementation: 0 grid_sample, J>0 rank-J basis convs, count")
     residual: bool = Field(True, description="predict a change of the input colour instead of the colour, flag")
-    steps: int = Field(1500, ge=1, description="upper bound on optimiser steps (early stopping may end sooner), count")
+    steps: int = Field(1500, ge=0, description="upper bound on optimiser steps (early stopping may end sooner; "
+                       "0 keeps the prior as it is), count")
     batch: int = Field(40, ge=1, description="patches per step, count")
     patch: int = Field(32, ge=8, description="side of a training patch (multiple of 4), pixels")
     lr: float = Field(1e-3, gt=0, description="Adam learning rate, per step")
@@ -55,6 +56,10 @@ class StyleTrainParams(Params):
     holdout: float = Field(0.06, ge=0, lt=0.5, description="tiles held out for early stopping (0 = none), fraction")
     tile: int = Field(64, ge=8, description="side of a hold-out tile, pixels")
     rot90: bool = Field(True, description="rotate each batch by a random multiple of 90°, flag")
+    from_prior: bool = Field(True, description="start from the shipped style prior (workflows pass it as the "
+                             "`prior` input; it must have this net's shape), flag")
+    prior_steps: int = Field(400, ge=0, description="upper bound on optimiser steps when starting from a prior "
+                             "(fine-tuning needs far fewer than `steps`), count")
     bf16: bool = Field(False, description="bfloat16 autocast for training and inference passes (~2x faster with AMX or "
                        "avx512_bf16, 7-10x slower on CPUs without: see tasks.style.style_net.bf16_native), flag")
 
@@ -112,19 +117,32 @@ def vgg_state(params: StyleTrainParams, vgg: Path | None) -> dict | None:
     return None
 
 
-def run_training(ctx: TaskContext, params: StyleTrainParams, x, y, centres, vgg: Path | None, preview: list):
-    """Train, then write weights.pt, train.json and preview.png (`preview`: images left of the net's output)."""
+def run_training(ctx: TaskContext, params: StyleTrainParams, x, y, centres, vgg: Path | None, preview: list,
+                 prior: Path | None = None):
+    """Train (from `prior` weights when given), then write weights.pt, train.json and preview.png (`preview`:
+    images left of the net's output)."""
     import numpy as np
 
     from tasks.common.raster import write_png
     from tasks.style.style_net import warn_bf16
-    from tasks.style.style_training import infer, prepare_for_inference, save_weights, to_uint8, train_patches
+    from tasks.style.style_training import (
+        infer,
+        prepare_for_inference,
+        prior_state,
+        save_weights,
+        to_uint8,
+        train_patches,
+    )
 
     warn_bf16(ctx.warn, params.bf16)
-
-    model, report = train_patches(params.net_config(x.shape[0]), x, y, centres, params.train_settings(),
+    config = params.net_config(x.shape[0])
+    init = None if prior is None else prior_state(prior, config, "prior")
+    settings = params.train_settings()
+    if init is not None:
+        settings["steps"] = min(settings["steps"], params.prior_steps)
+    model, report = train_patches(config, x, y, centres, settings,
                                   progress=ctx.progress, vgg_state=vgg_state(params, vgg),
-                                  log=lambda p: print(json.dumps(p), flush=True))
+                                  log=lambda p: print(json.dumps(p), flush=True), init=init)
     save_weights(ctx.out / "weights.pt", model)
     out = to_uint8(infer(prepare_for_inference(model), x, bf16=params.bf16))
     target = to_uint8(y)
@@ -133,12 +151,13 @@ def run_training(ctx: TaskContext, params: StyleTrainParams, x, y, centres, vgg:
     return out
 
 
-@task(params=TrainTextureParams, inputs=("keyframe", "inpainted"), optional=("vgg",),
+@task(params=TrainTextureParams, inputs=("keyframe", "inpainted"), optional=("vgg", "prior"),
       outputs=("weights.pt", "train.json", "preview.png"), libraries=("torch", "numpy", "scipy",
                                                                       "opencv-contrib-python-headless"))
 def train_texture(ctx: TaskContext, params: TrainTextureParams, keyframe: Path, inpainted: Path,
-                  vgg: Path | None = None) -> None:
-    """Train U_texture on keyframe frame 0 (F, G_mask, G_pos) → inpainted.png; write weights, report, preview."""
+                  vgg: Path | None = None, prior: Path | None = None) -> None:
+    """Train U_texture on keyframe frame 0 (F, G_mask, G_pos) → inpainted.png (from the `prior` weights when
+    given); write weights, report, preview."""
     from tasks.common.raster import read_rgba
     from tasks.style.style_training import patch_centres, texture_input, to_signed
 
@@ -146,4 +165,4 @@ def train_texture(ctx: TaskContext, params: TrainTextureParams, keyframe: Path, 
     target, _ = read_rgba(Path(inpainted) / "inpainted.png", "inpainted/inpainted.png")
     check_size(target, frame, "inpainted/inpainted.png")
     x = texture_input(frame.color, frame.mask, frame.pos)
-    run_training(ctx, params, x, to_signed(target), patch_centres(frame.mask), vgg, [frame.color])
+    run_training(ctx, params, x, to_signed(target), patch_centres(frame.mask), vgg, [frame.color], prior)
