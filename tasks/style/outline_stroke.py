@@ -106,22 +106,41 @@ def measure_stroke(drawing: np.ndarray, edge: np.ndarray, mask: np.ndarray, defa
 
 def draw_outline(o: np.ndarray, o1: np.ndarray, edge: np.ndarray, mask: np.ndarray, rest_z: np.ndarray,
                  stroke: dict, strength: float, false_ink: bool) -> tuple[np.ndarray, np.ndarray]:
-    """Gate stylised frame `o` by G_edge (module doc): returns (R, R, 3) uint8 colour and (R, R) uint8 alpha.
+    """Gate stylised frame `o` by G_edge (module doc): remove_false_ink, then lay_stroke; returns (R, R, 3)
+    uint8 colour and (R, R) uint8 alpha. `o1` is U_texture's O', `rest_z` (R, R) the rest-pose depth of
+    each pixel's surface point (0.5 = the body's middle plane, larger = its front half)."""
+    if false_ink:
+        o = remove_false_ink(o, o1, edge, mask, rest_z, stroke)
+    return lay_stroke(o, edge, mask, stroke, strength)
 
-    `o1` is U_texture's O'; `rest_z` (R, R) the rest-pose depth of each pixel's surface point (0.5 = the
-    body's middle plane, larger = its front half); `stroke` a measure_stroke result; `strength` the
-    share of the stroke colour laid where the net left the stroke out, 0..1."""
+
+def remove_false_ink(o: np.ndarray, o1: np.ndarray, edge: np.ndarray, mask: np.ndarray, rest_z: np.ndarray,
+                     stroke: dict) -> np.ndarray:
+    """Take (R, R, 3) uint8 `o` back to U_texture's `o1` where it is darker by more than FALSE_INK_DROP levels,
+    farther than a stroke from every G_edge pixel, on the body's back half; returns (R, R, 3) uint8."""
     import numpy as np
 
     width, offset = float(stroke["width"]), float(stroke.get("offset", 0.0))
-    sd = signed_edge_distance(edge, mask)
-    d = np.abs(sd)
-    out = o.astype(np.float32)
+    back = np.clip((0.5 + BACK_RAMP - rest_z) / (2 * BACK_RAMP), 0.0, 1.0)  # 1 on the body's back half
+    far = mask & (edge_distance(edge) > width + offset + 1.0)
+    added = luminance(o1) - luminance(o)
+    fade = (np.clip((added - FALSE_INK_DROP) / FALSE_INK_DROP, 0.0, 1.0) * far * back)[..., None]
+    return np.clip(np.rint(o * (1 - fade) + o1.astype(np.float32) * fade), 0, 255).astype(np.uint8)
+
+
+def lay_stroke(o: np.ndarray, edge: np.ndarray, mask: np.ndarray, stroke: dict,
+               strength: float) -> tuple[np.ndarray, np.ndarray]:
+    """Lay `stroke` (a measure_stroke result) along G_edge where (R, R, 3) uint8 `o` left it out, `strength`
+    its share (0..1); returns (R, R, 3) uint8 colour and (R, R) uint8 alpha (the mask, grown by the stroke)."""
+    import numpy as np
+
     alpha = mask.astype(np.float32)
+    out = o.astype(np.float32)
     if stroke.get("found") and strength > 0:
+        width, offset = float(stroke["width"]), float(stroke.get("offset", 0.0))
         colour = np.asarray(stroke["colour"], np.float32)
         # the band where the drawing's outline lies: `width` wide, `offset` inside the silhouette's edge
-        cover = np.clip(width / 2 + 0.5 - np.abs(sd - offset), 0.0, 1.0)
+        cover = np.clip(width / 2 + 0.5 - np.abs(signed_edge_distance(edge, mask) - offset), 0.0, 1.0)
         # where the net drew the stroke (about as dark as the drawing's), it stays as the net shaped it;
         # beyond the silhouette the net saw no body, so what it painted there is paper
         missing = np.clip((luminance(out) - luminance(colour)) / max(float(stroke["darkness"]), 1.0), 0.0, 1.0)
@@ -129,12 +148,6 @@ def draw_outline(o: np.ndarray, o1: np.ndarray, edge: np.ndarray, mask: np.ndarr
         a = cover * strength * need
         out = out * (1 - a[..., None]) + colour * a[..., None]
         alpha = np.maximum(alpha, a)
-    if false_ink:
-        back = np.clip((0.5 + BACK_RAMP - rest_z) / (2 * BACK_RAMP), 0.0, 1.0)  # 1 on the body's back half
-        far = mask & (d > width + offset + 1.0)
-        added = luminance(o1) - luminance(o)
-        fade = np.clip((added - FALSE_INK_DROP) / FALSE_INK_DROP, 0.0, 1.0) * far * back
-        out = out * (1 - fade[..., None]) + o1.astype(np.float32) * fade[..., None]
     return (np.clip(np.rint(out), 0, 255).astype(np.uint8),
             np.clip(np.rint(alpha * 255), 0, 255).astype(np.uint8))
 
