@@ -3,6 +3,7 @@
     SpinupError                 everything spinup raises on purpose (CLI: "error: ...", exit 1)
     ├── UsageError              bad command line: unknown target, bad flag value (exit 2)
     ├── JobError                a job file that does not parse or validate (names file and key)
+    ├── WorkflowError           a workflow builds a graph its tasks do not fit (unknown task, input name)
     ├── InputError              bad user data: unreadable image, wrong mask size, bad joints, bad BVH
     │   ├── StaleInputError     a source file's bytes differ from the digest its key was made with
     │   └── UploadError         a file or request `spinup serve` refuses (carries its HTTP status)
@@ -19,7 +20,7 @@ from __future__ import annotations
 
 from store.errors import CorruptObjectError, SpinupError, StoreError, shown
 
-__all__ = ["shown", "SpinupError", "UsageError", "JobError", "InputError", "StaleInputError", "UploadError", "StoreError", "CorruptObjectError", "TaskError"]
+__all__ = ["shown", "SpinupError", "UsageError", "JobError", "WorkflowError", "InputError", "StaleInputError", "UploadError", "StoreError", "CorruptObjectError", "TaskError"]
 
 
 class UsageError(SpinupError):
@@ -30,6 +31,10 @@ class UsageError(SpinupError):
 
 class JobError(SpinupError):
     """A job file is malformed or names an unknown key or a wrong value."""
+
+
+class WorkflowError(SpinupError):
+    """A workflow's graph names a task that does not exist, or inputs the task does not declare."""
 
 
 class InputError(SpinupError):

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import difflib
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from spinup.errors import UsageError
-from spinup.task import Params
+from spinup.errors import UsageError, WorkflowError
+from spinup.task import CATALOG, REGISTRY, Params, get_task
 
 
 @dataclass(frozen=True)
@@ -46,10 +47,11 @@ class Graph:
     targets: dict[str, list[Node]] = field(default_factory=dict)
 
     def add(self, task: str, target: str, params: Params, **inputs: Source | Node | list[Node] | None) -> Node:
-        """Add a node (once per target and task) and return it."""
+        """Add a node (once per target and task) and return it; the input names must be the task's own."""
+        check_inputs(task, inputs)
         node = Node(task, target, params, inputs)
         if node.id in self.nodes:
-            raise ValueError(f"task {task} added twice for target {target}")
+            raise WorkflowError(f"task {task} added twice for target {target}")
         self.nodes[node.id] = node
         return node
 
@@ -86,6 +88,21 @@ class Graph:
             for n in wanted:
                 visit(n)
         return order
+
+
+def check_inputs(task: str, inputs: dict[str, object]) -> None:
+    """Fail when `inputs` names an input `task` does not declare, or leaves out one it requires."""
+    if task not in REGISTRY and task not in CATALOG:
+        near = difflib.get_close_matches(task, sorted({*REGISTRY, *CATALOG}), n=3)
+        raise WorkflowError(f"Graph.add: unknown task {task!r}; expected a catalogued task"
+                            + (f" such as {', '.join(near)}" if near else ""))
+    tdef = get_task(task)
+    unknown = sorted(set(inputs) - set(tdef.all_inputs))
+    missing = [n for n in tdef.inputs if n not in inputs]
+    if unknown or missing:
+        given = ", ".join(sorted(inputs)) or "none"
+        expected = ", ".join([*tdef.inputs, *(f"{n} (optional)" for n in tdef.optional)]) or "none"
+        raise WorkflowError(f"Graph.add({task!r}): inputs given: {given}; expected: {expected}")
 
 
 def _closure(nodes: Iterable[Node]) -> list[Node]:

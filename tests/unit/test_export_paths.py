@@ -9,6 +9,8 @@ import pytest
 from spinup.errors import JobError
 from spinup.graph import Graph
 from spinup.runs import readable_path, readable_paths
+from spinup.task import register_catalog
+from tasks import STAGES
 from workflows.drawing_spinup import EXPORTS
 
 # names the old flat scheme had to escape, and names that look like the layout's own parts
@@ -16,9 +18,10 @@ NAMES = ["a", "a_b", "b", "b_c", "a.b", "x-y", "front", "front.strip", "strips",
 
 
 def graph(targets) -> Graph:
+    register_catalog(STAGES)
     g = Graph()
     for t in targets:
-        g.add("encode", t, None)
+        g.add("encode", t, None, stylized=None, frames=None, prepared=None)
     return g
 
 
