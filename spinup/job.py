@@ -33,6 +33,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from spinup.errors import JobError, shown
 from spinup.task import Params, get_task, register_catalog
+from spinup.workflow import Workflow
 
 # pydantic checks this with Rust's regex, where "$" is the end of the text (Python's "$" also
 # matches before a trailing newline: every Python-side name check uses fullmatch instead).
@@ -47,10 +48,6 @@ MAX_INPUT_BYTES = {"drawing": 256 << 20, "mask": 256 << 20, "bvh": 64 << 20, "jo
                    "mapping": 1 << 20, "retarget": 1 << 20, "shape": 2 << 30}
 _TOML_SKIP = re.compile(r'"""(?:[^\\]|\\.)*?"""|\'\'\'.*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'|#[^\n]*', re.S)
 RESERVED = {"motions"}
-# What each input file must be, checked from its first bytes before anything is copied into the
-# store (a job naming /etc/passwd as a drawing is refused here, and its bytes are never echoed).
-# A workflow whose inputs are something else sets INPUT_KINDS in its module ({} checks nothing).
-INPUT_KINDS = {"drawing": "image", "mask": "image", "bvh": "bvh"}
 _KIND_TEXT = {"image": "a PNG or JPEG image", "bvh": "a BVH motion (a text file starting with HIERARCHY)"}
 
 
@@ -187,7 +184,7 @@ class Camera(_Strict):
 
 class Job(_Strict):
     workflow: str = Field("workflows.drawing_spinup", description="module whose build(job) wires the tasks")
-    preset: str = Field("default", description="named parameter set from the workflow's PRESETS")
+    preset: str = Field("default", description="named parameter set from the workflow's presets")
     characters: list[Character] = Field(default_factory=list)
     motions: list[Motion] = Field(default_factory=list)
     cameras: list[Camera] = Field(default_factory=lambda: [Camera(name="front")])
@@ -217,15 +214,14 @@ class Job(_Strict):
             raise _fail(self.path, e, f"params.{task}.") from None
 
 
-def workflow_module(job: Job):  # -> module
-    """Import the job's workflow and register its task catalog: a module with `build(job) -> Graph`,
-    `TASKS` (task name -> defining module) and optionally `PRESETS` (preset -> task -> fields)."""
-    return _workflow(job.workflow)[0]
+def workflow(job: Job) -> Workflow:
+    """Import the job's workflow, register its task catalog once per process and return its `Workflow`."""
+    return _workflow(job.workflow)
 
 
-def presets(job: Job) -> dict[str, dict[str, dict[str, Any]]]:
+def presets(job: Job) -> dict[str, Any]:
     """Return the named parameter sets the job's workflow offers (at least "default")."""
-    return _workflow(job.workflow)[1]
+    return _workflow(job.workflow).all_presets()
 
 
 def workflow_source(name: str) -> str | None:
@@ -247,8 +243,8 @@ def workflow_source(name: str) -> str | None:
 
 
 @functools.cache
-def _workflow(name: str) -> tuple[Any, dict[str, dict[str, dict[str, Any]]]]:
-    """Import workflow `name` and register its catalog once per process; return (module, presets)."""
+def _workflow(name: str) -> Workflow:
+    """Import workflow `name`, check it offers a `WORKFLOW` and register its catalog, once per process."""
     import importlib
 
     source = workflow_source(name)
@@ -257,8 +253,12 @@ def _workflow(name: str) -> tuple[Any, dict[str, dict[str, dict[str, Any]]]]:
                        "package (such as workflows.drawing_spinup), an entry point of group spinup.workflows, or a "
                        "module listed in $SPINUP_WORKFLOWS")
     module = importlib.import_module(source)
-    register_catalog(getattr(module, "TASKS", {}))
-    return module, {"default": {}, **getattr(module, "PRESETS", {})}
+    wf = getattr(module, "WORKFLOW", None)
+    if not isinstance(wf, Workflow):
+        raise JobError(f"key 'workflow': module {shown(source)!r} has no WORKFLOW; expected "
+                       "WORKFLOW = spinup.workflow.Workflow(build, tasks=..., presets=...) at module level")
+    register_catalog(dict(wf.tasks))
+    return wf
 
 
 def _loc(loc: tuple[Any, ...]) -> str:
@@ -292,7 +292,7 @@ def load_job(path: Path | str) -> Job:
 
 def _check(job: Job, path: Path) -> Job:
     try:
-        workflow_module(job)
+        workflow(job)
     except JobError as e:
         raise JobError(f"{shown(str(path))}: {e}") from None
     except ImportError as e:
@@ -300,7 +300,7 @@ def _check(job: Job, path: Path) -> Job:
     if job.preset not in presets(job):
         raise JobError(f"{shown(str(path))}: key 'preset': unknown preset {shown(job.preset)!r}; expected one of {', '.join(presets(job))}")
     base = path.absolute().parent
-    kinds = getattr(workflow_module(job), "INPUT_KINDS", INPUT_KINDS)
+    kinds = workflow(job).input_kinds
     resolved: dict[str, Any] = {}
     for group in ("characters", "motions", "cameras"):
         items = getattr(job, group)

@@ -2,7 +2,7 @@
 
 The page knows no stage: for every task of the job it shows the key, whether it is built, its
 seconds, parameters and log, and its output files by kind (images and GIFs inline, MP4s as
-videos, small JSON/text inline). A workflow that names a drawing, a model and clips (`VIEWER`)
+videos, small JSON/text inline). A workflow that names a drawing, a model and clips (its `Workflow(viewer=...)`)
 also gets, per character, the drawing | a 3D viewer of each animated model | the clips
 (spinup/report_viewer.py). Everything it shows is copied under DIR, linked relatively, and
 nothing is fetched from elsewhere (no scripts, fonts or styles from a network).

@@ -1,6 +1,6 @@
 """The report's 3D viewer: per character, the drawing | the animated mesh of each motion | the stylised clips.
 
-A workflow opts in with `VIEWER = {"drawing": (task, file), "model": (task, file), "clip": (task, file)}`
+A workflow opts in with `Workflow(viewer={"drawing": (task, file), "model": (task, file), "clip": (task, file)})`
 (with `"up": "-z"` when its GLBs stand along -z instead of glTF's +y, and `"colours": "srgb"` when their
 vertex colours hold sRGB values where glTF expects linear ones): the drawing comes from the
 character's node (target CHAR), one model from each node below it (say CHAR/MOTION), and the clips
@@ -74,9 +74,9 @@ def _write_text_inside(dest: Path, rel: str, text: str) -> None:
 
 def collect_panels(loaded, store, dest: Path, done: dict[str, Any]) -> list[Panel]:
     """Copy what the viewers show under `dest` (files/<target>/<task>/...) and return one panel per character."""
-    from spinup.job import workflow_module
+    from spinup.job import workflow
 
-    spec = getattr(workflow_module(loaded.job), "VIEWER", None) or {}
+    spec = workflow(loaded.job).viewer or {}
     roles = {r: spec[r] for r in ("drawing", "model", "clip") if r in spec}
     if "model" not in roles:
         return []

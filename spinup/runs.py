@@ -10,7 +10,7 @@ from typing import Any
 
 from spinup.errors import CorruptObjectError, JobError, StoreError, shown
 from spinup.graph import Graph, Node
-from spinup.job import Job, load_job, workflow_module
+from spinup.job import Job, load_job, workflow
 from spinup.scheduler import Outcome, Planner, Scheduler
 from store import Store, hash_bytes
 
@@ -42,7 +42,7 @@ def load(job_path: Path | str, targets: list[str] = (), until: str | None = None
     if overrides:
         job = job.model_copy(update=overrides)
         variant = hash_bytes(canonical_json(job.model_dump(mode="json")))[:16]
-    graph = workflow_module(job).build(job)
+    graph = workflow(job).build(job)
     return Loaded(job, graph, graph.select(targets, until), variant)
 
 
@@ -174,14 +174,14 @@ def explain(loaded: Loaded, store: Store) -> list[tuple[Node, str, str]]:
 
 
 def export(loaded: Loaded, store: Store, dest: Path) -> tuple[list[Path], list[Node]]:
-    """Copy finished outputs to ``dest/<target>/<task>/`` and the workflow's EXPORTS to their readable
+    """Copy finished outputs to ``dest/<target>/<task>/`` and the workflow's exports to their readable
     paths; return (files written, nodes not built).
 
     Each file is written atomically (a temp file renamed over the old one), never through a
     symlink found under `dest` and never outside it."""
     if not store.exists():
         raise StoreError(f"no store at {store.root}; run spinup make first")
-    exports = getattr(workflow_module(loaded.job), "EXPORTS", {})
+    exports = workflow(loaded.job).exports
     planned = readable_paths(loaded.graph, exports)  # every clash is refused before anything is written
     done = Planner(store).probe(loaded.nodes)
     written, missing = [], []
@@ -204,7 +204,7 @@ def export(loaded: Loaded, store: Store, dest: Path) -> tuple[list[Path], list[N
 
 
 def readable_path(pattern: str, target: str) -> str:
-    """Fill an EXPORTS pattern from a target as written: {target} is the target ("char1/jumping_jacks/
+    """Fill an exports pattern from a target as written: {target} is the target ("char1/jumping_jacks/
     front"), {parent} all of it but the last part, {leaf} the last part."""
     parent, _, leaf = target.rpartition("/")
     return "/".join(part for part in pattern.format(target=target, parent=parent, leaf=leaf).split("/") if part)

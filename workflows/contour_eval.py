@@ -24,10 +24,11 @@ from pydantic import Field
 from spinup.errors import JobError
 from spinup.graph import Graph, Source
 from spinup.job import Job
-from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
+from spinup.workflow import Workflow
+from tasks import STAGES
 from workflows.contour_training import HeldoutOptions, parse_seeds, synth_chunks
 from workflows.drawing_spinup import SHIPPED_WEIGHTS
-from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
+from workflows.presets import PRESETS
 
 LABELS = Path(__file__).resolve().parents[1] / "tests" / "fixtures" / "contour_labels"
 
@@ -71,3 +72,6 @@ def build(job: Job) -> Graph:
                          prepared=prep, contour=cf, inpainted=inf, **files)
             g.target(f"{ch.name}/real", [real])
     return g
+
+
+WORKFLOW = Workflow(build, tasks=STAGES, presets=PRESETS)

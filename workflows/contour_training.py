@@ -19,8 +19,9 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
 from spinup.graph import Graph, Node, Source
 from spinup.job import Job
-from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
-from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
+from spinup.workflow import Workflow
+from tasks import STAGES
+from workflows.presets import PRESETS
 
 
 def parse_seeds(text: str) -> range:
@@ -99,3 +100,6 @@ def build(job: Job) -> Graph:
     g.target("train", [model])
     g.target("eval", [ev])
     return g
+
+
+WORKFLOW = Workflow(build, tasks=STAGES, presets=PRESETS)

@@ -26,8 +26,9 @@ from spinup.errors import JobError
 from spinup.graph import Graph, Node, Source
 from spinup.job import Character, Job, Motion
 from spinup.task import get_task
-from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
-from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
+from spinup.workflow import Workflow
+from tasks import STAGES
+from workflows.presets import PRESETS
 
 # `spinup export` also copies these to paths of the target as written (spinup.runs.readable_path):
 # DIR/animations/char1/jumping_jacks/front.gif, .../front.mp4, .../strips/front.gif
@@ -179,3 +180,6 @@ def build(job: Job) -> Graph:
                 if name.count("/") == 1:
                     g.target(ch.name, nodes)
     return g
+
+
+WORKFLOW = Workflow(build, tasks=STAGES, presets=PRESETS, exports=EXPORTS, viewer=VIEWER)

@@ -9,9 +9,10 @@ from __future__ import annotations
 from spinup.errors import JobError
 from spinup.graph import Graph
 from spinup.job import Job
-from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
+from spinup.workflow import Workflow
+from tasks import STAGES
 from workflows.drawing_spinup import Options, geometry, image_chain
-from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
+from workflows.presets import PRESETS
 
 VARIANTS = {"no-cut-no-thin": (False, False), "only-cut": (True, False), "cut-and-thin": (True, True)}
 
@@ -29,3 +30,6 @@ def build(job: Job) -> Graph:
             g.target(f"{ch.name}/{v}", [n])
         g.target(ch.name, nodes)
     return g
+
+
+WORKFLOW = Workflow(build, tasks=STAGES, presets=PRESETS)

@@ -11,9 +11,10 @@ from pydantic import Field
 
 from spinup.graph import Graph
 from spinup.job import Job
-from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
+from spinup.workflow import Workflow
+from tasks import STAGES
 from workflows.contour_training import HeldoutOptions, Seeds, parse_seeds, synth_chunks
-from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
+from workflows.presets import PRESETS
 
 
 class Options(HeldoutOptions):
@@ -28,3 +29,6 @@ def build(job: Job) -> Graph:
     chunks = synth_chunks(g, job, parse_seeds(opts.seeds), opts.chunk, "heldout", mesh=True)
     g.target("synthetic", [g.add("eval_geometry", "synthetic", job.params_for("eval_geometry"), data=chunks)])
     return g
+
+
+WORKFLOW = Workflow(build, tasks=STAGES, presets=PRESETS)

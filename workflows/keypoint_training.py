@@ -21,9 +21,10 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from spinup.graph import Graph, Source
 from spinup.job import Job
-from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
+from spinup.workflow import Workflow
+from tasks import STAGES
 from workflows.contour_training import Seeds, split_seeds, synth_chunks
-from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
+from workflows.presets import PRESETS
 
 
 class Options(BaseModel):
@@ -68,3 +69,6 @@ def build(job: Job) -> Graph:
     g.target("train", [model])
     g.target("eval", [ev])
     return g
+
+
+WORKFLOW = Workflow(build, tasks=STAGES, presets=PRESETS)

@@ -36,10 +36,11 @@ from pydantic import Field
 from spinup.errors import JobError
 from spinup.graph import Graph, Node, Source
 from spinup.job import Job, Motion
-from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
+from spinup.workflow import Workflow
+from tasks import STAGES
 from workflows.contour_training import parse_seeds
 from workflows.drawing_spinup import Options, character_chain, geometry, motion_chain, motion_nodes
-from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
+from workflows.presets import PRESETS
 
 HEAD_DOWN = Path(__file__).resolve().parents[1] / "examples" / "motions" / "cartwheel.bvh"  # tasks.motion.cartwheel
 VARIANTS = {"no-cut-no-thin": (False, False), "only-cut": (True, False), "cut-and-thin": (True, True)}
@@ -315,3 +316,6 @@ def _labels(task: str, names: tuple[str, ...], ab2_rows: list[str], clip_names: 
     if task == "paper_index":
         return {}
     return {"characters": names}
+
+
+WORKFLOW = Workflow(build, tasks=STAGES, presets=PRESETS)

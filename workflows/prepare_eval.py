@@ -18,9 +18,10 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from spinup.graph import Graph, Source
 from spinup.job import Job
-from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
+from spinup.workflow import Workflow
+from tasks import STAGES
 from workflows.contour_training import Seeds, parse_seeds, synth_chunks
-from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
+from workflows.presets import PRESETS
 
 CHARACTERS = Path(__file__).resolve().parents[1] / "examples" / "characters"
 # name -> (drawing, mask, joints) under examples/characters/<char>/
@@ -51,3 +52,6 @@ def build(job: Job) -> Graph:
         src = {k: Source(CHARACTERS / f, f"examples/characters/{f}") for k, f in zip(("drawing", "mask", "joints"), files)}
         g.target(name, [g.add("score_prepare", name, job.params_for("score_prepare"), **src)])
     return g
+
+
+WORKFLOW = Workflow(build, tasks=STAGES, presets=PRESETS)

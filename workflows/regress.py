@@ -19,12 +19,12 @@ from typing import Literal
 from spinup.graph import Graph, Source
 from spinup.job import Job
 from spinup.task import get_task
+from spinup.workflow import Workflow
 from workflows import drawing_spinup as base
-from workflows.drawing_spinup import EXPORTS, VIEWER, Options  # noqa: F401  (the same options, exports, viewer)
-from workflows.presets import PRESETS  # noqa: F401
+from workflows.drawing_spinup import Options
+from workflows.presets import PRESETS
 
 CHECK_TASKS = ("check_prepare", "check_mesh", "check_style", "check_motion", "check_clip", "check_rig", "check_pose")
-TASKS = base.TASKS  # the check tasks are in tasks/evaluation/regress_checks.py, catalogued in tasks.STAGES
 
 
 @dataclass(frozen=True)
@@ -116,3 +116,9 @@ def build(job: Job) -> Graph:
                 for t in (where, f"{ch.name}/{m.name}", ch.name):
                     g.target(t, [c])
     return g
+
+
+# The same catalog (the check tasks are in tasks/evaluation/regress_checks.py, catalogued in tasks.STAGES),
+# options, exports and viewer as the DrawingSpinUp workflow.
+WORKFLOW = Workflow(build, tasks=base.WORKFLOW.tasks, presets=PRESETS, exports=base.WORKFLOW.exports,
+                    viewer=base.WORKFLOW.viewer)

@@ -20,9 +20,10 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from spinup.graph import Graph, Source
 from spinup.job import Job
-from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
+from spinup.workflow import Workflow
+from tasks import STAGES
 from workflows.contour_training import Seeds, parse_seeds, split_seeds, synth_chunks
-from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
+from workflows.presets import PRESETS
 
 
 class RealCase(BaseModel):
@@ -76,3 +77,6 @@ def build(job: Job) -> Graph:
     g.target("train", [model])
     g.target("eval", [ev])
     return g
+
+
+WORKFLOW = Workflow(build, tasks=STAGES, presets=PRESETS)

@@ -26,11 +26,12 @@ from pydantic import Field
 
 from spinup.graph import Graph, Node
 from spinup.job import Character, Job
-from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
+from spinup.workflow import Workflow
+from tasks import STAGES
 from tasks.evaluation.eval_style_novel import METHODS, VIEWS
 from workflows import drawing_spinup
 from workflows.contour_training import HeldoutOptions, Seeds, parse_seeds, synth_chunks
-from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
+from workflows.presets import PRESETS
 
 JOB = Path(__file__).resolve().parent / "style_novel.toml"
 # view -> (pose of novel_pose, render azimuth in degrees): synth_bipeds.VIEWS, in our camera's convention
@@ -156,3 +157,6 @@ def novel_table(doc: dict[str, Any]) -> str:
     lines.append("mask IoU: render's mask vs the view's silhouette after the fitted similarity; F1 ceiling: the same "
                  f"dark-pixel detector on the target itself; {doc['wall_s']:.0f} s wall, {doc['ran']} tasks ran")
     return "\n".join(lines)
+
+
+WORKFLOW = Workflow(build, tasks=STAGES, presets=PRESETS)

@@ -12,9 +12,9 @@ from pathlib import Path
 from spinup.graph import Graph, Source
 from spinup.job import Job
 from spinup.task import Field, Params, TaskContext, task
+from spinup.workflow import Workflow
 from workflows.regress import Check
 
-INPUT_KINDS: dict[str, str] = {}  # text files stand in for drawings
 TASKS = {t: __name__ for t in ("rx_base", "rx_stage", "rx_other", "rx_check_stage", "rx_check_other")}
 
 
@@ -78,3 +78,6 @@ def build(job: Job) -> Graph:
         g.target(ch.name, [g.add("rx_check_stage", ch.name, NoParams(), stage=s),
                            g.add("rx_check_other", ch.name, NoParams(), other=o)])
     return g
+
+
+WORKFLOW = Workflow(build, tasks=TASKS, input_kinds={})  # text files stand in for drawings

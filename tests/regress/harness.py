@@ -176,10 +176,12 @@ def outputs_digest(outcome) -> str:
 
 def collect(loaded, done, store) -> tuple[dict[str, dict[str, Any]], dict[str, str]]:
     """Return ({metric id: {value, stage, target, ...}}, {node id: outputs digest}) of a finished run."""
-    from spinup.job import workflow_module
+    import importlib
+
+    from spinup.job import workflow_source
     from spinup.task import code_version, get_task
 
-    checks = getattr(workflow_module(loaded.job), "CHECKS", ())
+    checks = getattr(importlib.import_module(workflow_source(loaded.job.workflow)), "CHECKS", ())
     metrics: dict[str, dict[str, Any]] = {}
     docs: dict[tuple[str, str], Any] = {}
     for check in checks:

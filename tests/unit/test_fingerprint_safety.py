@@ -55,7 +55,8 @@ def catalogued() -> list[str]:
     """Every task any workflow hands the engine (they all share tasks.STAGES today)."""
     names: dict[str, str] = {}
     for f in sorted((ROOT / "workflows").glob("*.py")):
-        names |= getattr(importlib.import_module(f"workflows.{f.stem}"), "TASKS", {})
+        wf = getattr(importlib.import_module(f"workflows.{f.stem}"), "WORKFLOW", None)
+        names |= dict(wf.tasks) if wf is not None else {}
     register_catalog(names)
     return sorted(names)
 

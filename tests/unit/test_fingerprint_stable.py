@@ -35,7 +35,8 @@ from spinup.task import code_units, code_version, get_task, register_catalog
 assert all(Path(m.__file__).resolve().is_relative_to(tree) for m in (spinup, tasks)), (spinup.__file__, tasks.__file__)
 names = set()
 for wf in sorted(p.stem for p in (tree / "workflows").glob("*.py") if p.stem != "__init__"):
-    catalog = getattr(importlib.import_module(f"workflows.{wf}"), "TASKS", {})
+    wfo = getattr(importlib.import_module(f"workflows.{wf}"), "WORKFLOW", None)
+    catalog = dict(wfo.tasks) if wfo is not None else {}
     register_catalog(catalog)
     names |= set(catalog)
 names = sorted(names)
