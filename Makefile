@@ -8,7 +8,7 @@ JOBS   ?= 2
 VIEWER := spinup/viewer
 VIEWER_JS := $(VIEWER)/dist/viewer.js
 
-.PHONY: install viewer browser demo paper lint test test-all regress regress-update bench weights weights-keypoints weights-segment eval-contour clean-store
+.PHONY: install viewer browser demo paper lint test-fast test test-all regress regress-update bench weights weights-keypoints weights-segment eval-contour clean-store
 
 install: $(STAMP) $(VIEWER_JS)
 
@@ -56,6 +56,11 @@ demo: $(STAMP) $(VIEWER_JS)
 lint: $(STAMP)
 	$(PY) -m ruff check .
 
+# The development tier: tests/unit without the slow and heavy tests (tests/conftest.py, HEAVY); ~3 min here.
+test-fast: $(STAMP)
+	$(PY) -m pytest -q tests/unit -m "not slow and not heavy"
+
+# The full tier, what CI runs (.ci/run): every test but the slow ones (unit, engine, browser, regress).
 test: $(STAMP) $(VIEWER_JS) browser
 	$(PY) -m pytest -q -m "not slow"
 

@@ -20,6 +20,39 @@ sys.path.insert(0, str(FIXTURES))
 os.environ["SPINUP_WORKFLOWS"] = "enginewf,envwf,tests.regress.fixture_wf"
 
 
+# The unit tests that take seconds each (training, fuzz campaigns, a served project, fresh processes):
+# marked `heavy`, so `make test-fast` (tests/unit without slow and heavy) stays within ~3 minutes on two
+# shared cores. `make test` runs them all. A path names a whole module, path::name one test (all its
+# parameters). Measured with `pytest tests/unit --durations=60`.
+HEAVY = (
+    "tests/unit/test_contour_model.py",
+    "tests/unit/test_shipped_contour_model.py",
+    "tests/unit/test_fuzz.py",
+    "tests/unit/test_serve.py",
+    "tests/unit/test_fingerprint_stable.py",
+    "tests/unit/test_style_net.py::test_tasks_train_and_stylize",
+    "tests/unit/test_style_net.py::test_training_lowers_l1_and_is_deterministic",
+    "tests/unit/test_contour_data_and_labels.py::test_labels_regenerate_from_the_drawings",
+    "tests/unit/test_contour_data_and_labels.py::test_fine_tuning_starts_from_init",
+    "tests/unit/test_eval_prepare.py::test_synthetic_photos_are_scored_per_kind",
+    "tests/unit/test_keypoints.py::test_tiny_training_lowers_the_loss",
+    "tests/unit/test_synth_bipeds.py::test_views_and_mesh",
+    "tests/unit/test_synth_bipeds.py::test_characters_and_strokes_vary",
+    "tests/unit/test_store_hardening.py::test_stat_cache_opened_by_processes_at_once_never_fails",
+    "tests/unit/test_geometry.py::test_turned_character_shows_no_paper_from_a_wide_mask",
+    "tests/unit/test_pen_fills.py::test_filled_shapes_are_not_contour_and_survive_restroking",
+    "tests/unit/test_fingerprint_safety.py::test_every_project_name_reached_code_imports_and_uses_is_fingerprinted",
+)
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    """Mark the HEAVY tests `heavy`."""
+    for item in items:
+        path, _, name = item.nodeid.partition("::")
+        if path in HEAVY or f"{path}::{name.split('[')[0]}" in HEAVY:
+            item.add_marker(pytest.mark.heavy)
+
+
 def spinup(*args: str, cwd: Path, check: bool | None = True, env: dict | None = None) -> subprocess.CompletedProcess:
     """Run `python -m spinup.cli ARGS` in `cwd`; `check` True asserts exit 0, False asserts non-zero."""
     full_env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(FIXTURES), str(ROOT)]), **(env or {})}

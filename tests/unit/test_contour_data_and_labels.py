@@ -1,4 +1,4 @@
-"""Issue 12: interior pen linework in the synthetic data, stick parts kept by inpainting, scoring
+"""Interior pen linework in the synthetic data, stick parts kept by inpainting, scoring
 against the hand-labelled real drawings."""
 
 from __future__ import annotations
@@ -101,7 +101,7 @@ def test_labels_are_committed_for_every_bundled_drawing() -> None:
 
 @pytest.mark.slow
 def test_labels_regenerate_from_the_drawings() -> None:
-    from tests.fixtures.contour_labels.make_labels import label
+    from tools.contour_labels.make_labels import label
 
     for name in REAL:
         _, _, mc = label(name)
@@ -149,7 +149,7 @@ def test_weight_interpolation_moves_every_float_tensor_and_keeps_counters():
     """The weight blend (tests/fixtures/contour_labels/interpolate.py): alpha 0 and 1 give the two ends."""
     import torch
 
-    from tests.fixtures.contour_labels.interpolate import interpolate
+    from tools.contour_labels.interpolate import interpolate
 
     def doc(v):
         return {"format": "f", "config": {"a": 1},

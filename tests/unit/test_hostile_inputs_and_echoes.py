@@ -1,4 +1,4 @@
-"""Hardening, second pass (issue 30): hostile job files, YAML, BVH headers, drawings, unreadable
+"""Hostile job files, YAML, BVH headers, drawings, unreadable
 objects, echoes. Each test fails on the code before the fix (docs/hardening.md)."""
 
 from __future__ import annotations
