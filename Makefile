@@ -52,9 +52,11 @@ demo: $(STAMP) $(VIEWER_JS)
 	@echo "animations: $(CURDIR)/out/demo/animations/CHAR/MOTION/CAMERA.gif|.mp4 (every stage: out/demo/<target>/<task>/; store: $(CURDIR)/.spinup)"
 	@echo "report (3D viewer, drawings, clips): file://$(CURDIR)/out/demo/report/index.html"
 
-# ruff's pyflakes, isort, bugbear and pyupgrade rules ([tool.ruff] in pyproject.toml; docs/architecture.md).
+# ruff's pyflakes, isort, bugbear and pyupgrade rules ([tool.ruff] in pyproject.toml), then mypy on spinup/
+# and store/ ([tool.mypy]); docs/architecture.md, "Lint".
 lint: $(STAMP)
 	$(PY) -m ruff check .
+	$(PY) -m mypy
 
 # The development tier: tests/unit without the slow and heavy tests (tests/conftest.py, HEAVY); ~3 min here.
 test-fast: $(STAMP)

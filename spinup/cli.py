@@ -199,12 +199,12 @@ def cmd_store(args) -> int:
         return 0 if rep.ok else 1
     if args.store_cmd == "gc":
         with store.session_lock(exclusive=True, on_wait=wait):
-            rep = maintenance.gc(store, dry_run=args.dry_run)
+            gc_rep = maintenance.gc(store, dry_run=args.dry_run)
         verb = "would remove" if args.dry_run else "removed"
-        for key in rep.damaged:
+        for key in gc_rep.damaged:
             print(f"{verb} damaged result {key} (unreadable or malformed entry)")
-        print(f"{verb} {len(rep.entries)} results, {len(rep.objects)} objects, {len(rep.logs)} logs, "
-              f"{rep.bytes / 1e6:.1f} MB")
+        print(f"{verb} {len(gc_rep.entries)} results, {len(gc_rep.objects)} objects, {len(gc_rep.logs)} logs, "
+              f"{gc_rep.bytes / 1e6:.1f} MB")
         return 0
     damaged: list[str] = []
     rows = maintenance.du(store, damaged)

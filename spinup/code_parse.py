@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import ast
 from collections import defaultdict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import xxhash
 
@@ -184,7 +186,7 @@ class _Scan:
                 self.dynamic.extend(sub.dynamic)
 
 
-_HANDLERS = {ast.Name: _Scan.name, ast.Attribute: _Scan.attribute, ast.Call: _Scan.call,
+_HANDLERS: dict[type, Callable[[_Scan, Any], None]] = {ast.Name: _Scan.name, ast.Attribute: _Scan.attribute, ast.Call: _Scan.call,
              ast.Import: _Scan.imports, ast.ImportFrom: _Scan.imports,
              ast.arg: lambda scan, n: scan.annotation(n.annotation),
              ast.AnnAssign: lambda scan, n: scan.annotation(n.annotation),

@@ -32,7 +32,7 @@ class Console:
     def __init__(self, stream: TextIO = sys.stdout, quiet_cached: bool = False):
         self.stream = stream
         self.quiet_cached = quiet_cached
-        self._progress = None
+        self._progress: Any = None  # a rich Progress while a bar is shown (rich is imported only then)
         self._bars: dict[tuple[str, str], Any] = {}
         self._finished: set[tuple[str, str]] = set()
 
@@ -50,7 +50,7 @@ class Console:
         if ev["event"] != "start":
             self._finished.add((ev["task"], ev["target"]))
         if ev["event"] in ("ran", "failed", "cached") and (ev["task"], ev["target"]) in self._bars:
-            self._progress.remove_task(self._bars.pop((ev["task"], ev["target"])))  # type: ignore[union-attr]
+            self._progress.remove_task(self._bars.pop((ev["task"], ev["target"])))
         if ev["event"] == "cached" and self.quiet_cached:
             return
         self._print(event_line(ev))
@@ -87,11 +87,11 @@ class Console:
 def summary(done: dict[str, Outcome], wall: float) -> str:
     """Return the end-of-run table: tasks per status, per task name, and time spent."""
     by_task: dict[str, Counter] = {}
-    secs: Counter = Counter()
+    secs: Counter[str] = Counter()
     for o in done.values():
         by_task.setdefault(o.node.task, Counter())[o.status] += 1
         if o.status == "ran":
-            secs[o.node.task] += o.seconds
+            secs[o.node.task] += o.seconds  # type: ignore[assignment]  # Counter sums floats too
     cols = ["ran", "cached", "failed", "skipped", "pending"]
     used = [c for c in cols if any(c in c_ for c_ in by_task.values())] or ["ran"]
     head = f"{'task':<22}" + "".join(f"{LABEL[c]:>10}" for c in used) + f"{'task s':>10}"

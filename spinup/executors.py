@@ -91,7 +91,7 @@ class LocalExecutor:
         self.jobs = self.slots = jobs  # slots: how many specs the scheduler keeps in flight
         self.runtime = runtime_settings(device, max(1, (os.cpu_count() or 1) // jobs))
         self._pool: cf.ProcessPoolExecutor | None = None
-        self._events = None
+        self._events: Any = None  # the workers' progress queue, once the pool starts
 
     def _start(self) -> cf.ProcessPoolExecutor:
         if self._pool is None:
@@ -112,7 +112,7 @@ class LocalExecutor:
 
     def events(self) -> list[dict[str, Any]]:
         """Drain the progress events workers sent since the last call."""
-        out = []
+        out: list[dict[str, Any]] = []
         while self._events is not None:
             try:
                 out.append(self._events.get_nowait())
@@ -163,7 +163,7 @@ class DaskExecutor:
                 fut.set_exception(e)
 
         dfut.add_done_callback(done)
-        fut._dask = dfut  # type: ignore[attr-defined]  keep the dask future alive until it resolves
+        fut._dask = dfut  # type: ignore[attr-defined]  # keep the dask future alive until it resolves
         return fut
 
     def events(self) -> list[dict[str, Any]]:

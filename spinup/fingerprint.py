@@ -150,7 +150,7 @@ class _Walk:
             self.whole(star, f"star-imported in {mc.rel}:{u.name}")
         for what, detail in u.dynamic:
             self.dynamic(mc, u, what, detail)
-        out = []
+        out: list[str] = []
         for ref in sorted(u.refs):
             targets = self.resolve_chain(mc, u, ref)
             out.extend(f"{ref}={self.label(t)}" for t in targets)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import difflib
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -90,7 +90,7 @@ class Graph:
         return order
 
 
-def check_inputs(task: str, inputs: dict[str, object]) -> None:
+def check_inputs(task: str, inputs: Mapping[str, object]) -> None:
     """Fail when `inputs` names an input `task` does not declare, or leaves out one it requires."""
     if task not in REGISTRY and task not in CATALOG:
         near = difflib.get_close_matches(task, sorted({*REGISTRY, *CATALOG}), n=3)

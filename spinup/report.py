@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import html
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -135,7 +136,7 @@ def _task_html(r: Row) -> str:
     return "\n".join(parts)
 
 
-def render_html(job_path: Path, rows: list[Row], panels: list[viewer.Panel] = (), live: bool = False) -> str:
+def render_html(job_path: Path, rows: list[Row], panels: Sequence[viewer.Panel] = (), live: bool = False) -> str:
     """Return the report page for `rows` (and the characters' viewer `panels`), grouped by the first part
     of each target; `live`: the viewer script is there."""
     groups: dict[str, list[Row]] = {}

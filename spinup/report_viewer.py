@@ -16,6 +16,7 @@ from __future__ import annotations
 import base64
 import html
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -165,6 +166,6 @@ def panel_html(p: Panel, live: bool) -> str:
     return "\n".join(parts)
 
 
-def scripts_html(panels: list[Panel], live: bool) -> str:
+def scripts_html(panels: Sequence[Panel], live: bool) -> str:
     """Return the viewer's script tag (it adds each model's script when its motion is first shown)."""
     return f"<script src='{BUNDLE_REL}'></script>" if live and panels else ""

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -32,7 +32,7 @@ class Loaded:
         return hash_bytes((base + (f"|{self.variant}" if self.variant else "")).encode())[:16]
 
 
-def load(job_path: Path | str, targets: list[str] = (), until: str | None = None,
+def load(job_path: Path | str, targets: Sequence[str] = (), until: str | None = None,
          **overrides: Any) -> Loaded:
     """Parse the job (with top-level keys replaced by `overrides`), build its graph, select targets."""
     from store.objects import canonical_json
@@ -166,7 +166,7 @@ def explain(loaded: Loaded, store: Store) -> list[tuple[Node, str, str]]:
     for node in loaded.nodes:
         o = done[node.id]
         if o.status == "cached":
-            rows.append((node, "cached", f"up to date (key {o.key[:8]})"))
+            rows.append((node, "cached", f"up to date (key {(o.key or '')[:8]})"))
             continue
         old = store.actions.read(prev[node.id]) if node.id in prev else None
         rows.append((node, "would run", _diff(node, o, old, done)))
@@ -184,7 +184,8 @@ def export(loaded: Loaded, store: Store, dest: Path) -> tuple[list[Path], list[N
     exports = workflow(loaded.job).exports
     planned = readable_paths(loaded.graph, exports)  # every clash is refused before anything is written
     done = Planner(store).probe(loaded.nodes)
-    written, missing = [], []
+    written: list[Path] = []
+    missing: list[Node] = []
     dest = Path(dest)
     for node in loaded.nodes:
         o = done[node.id]
@@ -192,13 +193,14 @@ def export(loaded: Loaded, store: Store, dest: Path) -> tuple[list[Path], list[N
             missing.append(node)
             continue
         prefix = f"{node.target}/{node.task}"
+        entries = (o.outputs or {}).get("entries", {})  # a cached outcome always has its outputs
         try:
-            store.objects.materialize({f"{prefix}/{rel}": m for rel, m in o.outputs["entries"].items()}, dest,
+            store.objects.materialize({f"{prefix}/{rel}": m for rel, m in entries.items()}, dest,
                                       link=False)
         except CorruptObjectError:  # quarantined by materialize: not built any more, the next make rebuilds it
             missing.append(node)
             continue
-        written.extend(dest / prefix / rel for rel in o.outputs["entries"])
+        written.extend(dest / prefix / rel for rel in entries)
         written.extend(_readable_copies(planned.get(node.id, {}), dest / prefix, dest))
     return written, missing
 
@@ -210,7 +212,7 @@ def readable_path(pattern: str, target: str) -> str:
     return "/".join(part for part in pattern.format(target=target, parent=parent, leaf=leaf).split("/") if part)
 
 
-def readable_paths(graph: Graph, exports: dict[str, dict[str, str]]) -> dict[str, dict[str, str]]:
+def readable_paths(graph: Graph, exports: Mapping[str, Mapping[str, str]]) -> dict[str, dict[str, str]]:
     """Return {node id: {output file: readable path}} for every node of the graph, or raise JobError when
     two would share a path, one path is a folder of another, or a path lies in the tree of a target.
 

@@ -50,9 +50,10 @@ class Planner:
         for name, inp in node.inputs.items():
             if isinstance(inp, list):
                 ups = [done.get(u.id) for u in inp]
-                if any(u is None or u.outputs is None for u in ups):
+                manifests = [u.outputs["manifest"] for u in ups if u is not None and u.outputs is not None]
+                if len(manifests) != len(ups):
                     return None, digests, {}
-                digests[name] = [u.outputs["manifest"] for u in ups]  # type: ignore[union-attr]
+                digests[name] = manifests
             elif inp is None:
                 digests[name] = None
             elif isinstance(inp, Source):
@@ -148,8 +149,9 @@ class Scheduler:
         slots = getattr(self.executor, "slots", None)
         still = []
         for node in waiting:
-            ups = [done.get(u.id) for u in node.upstream()]
-            if any(u is None for u in ups):
+            found = [done.get(u.id) for u in node.upstream()]
+            ups = [u for u in found if u is not None]
+            if len(ups) != len(found):
                 still.append(node)
                 continue
             bad = next((u for u in ups if u.status in ("failed", "skipped")), None)
@@ -157,6 +159,7 @@ class Scheduler:
                 self._finish(done, Outcome(node, "skipped", error=f"{bad.node.task} {bad.node.target} {bad.status}"))
                 continue
             key, digests, params = self.planner.key_of(node, done)
+            assert key is not None, node.id  # every upstream result is in: ran or cached, with outputs
             hit = self.store.actions.get(key)
             if hit is not None:
                 self._finish(done, Outcome(node, "cached", key, hit["seconds"], hit["outputs"], hit.get("log"),

@@ -56,7 +56,7 @@ def _verify(store: Store) -> VerifyReport:
     for key in list(store.actions.iter_keys()):
         rep.entries_checked += 1
         entry = store.actions.read(key)
-        if not store.actions.valid(key, entry):
+        if entry is None or not store.actions.valid(key, entry):
             rep.broken_entries.append(f"{key} (unreadable or malformed entry)")
             store.actions.drop(key)
             continue
@@ -111,7 +111,7 @@ def gc(store: Store, *, dry_run: bool = False, tmp_age_s: float = 3600.0) -> GcR
     keep: set[str] = set()
     for key in list(store.actions.iter_keys()):
         entry = store.actions.read(key)
-        if key in live and store.actions.valid(key, entry):
+        if key in live and entry is not None and store.actions.valid(key, entry):
             out = entry["outputs"]
             keep.add(out["manifest"])
             keep.update(m["digest"] for m in out["entries"].values())
@@ -172,7 +172,7 @@ def du(store: Store, damaged: list[str] | None = None) -> list[tuple[str, int, i
     total: dict[str, int] = defaultdict(int)
     for key in store.actions.iter_keys():
         entry = store.actions.read(key)
-        if not store.actions.valid(key, entry):
+        if entry is None or not store.actions.valid(key, entry):
             if damaged is not None:
                 damaged.append(key)
             continue

@@ -69,7 +69,7 @@ def check_entries(entries: object) -> Manifest:
         if (not isinstance(meta, dict) or not isinstance(meta.get("digest"), str) or not is_digest(meta["digest"])
                 or not isinstance(meta.get("size"), int) or isinstance(meta.get("size"), bool) or meta["size"] < 0):
             raise CorruptObjectError(f"manifest entry {rel!r} has no valid digest and size")
-    return entries  # type: ignore[return-value]
+    return entries
 
 
 def hash_bytes(data: bytes) -> str:

@@ -137,9 +137,9 @@ def catalog() -> None:
     """Register the demo workflow's task catalog, as loading a job does, so `get_task(name)` finds every stage
     whatever ran before (a module using it stands alone, not on a catalog some earlier module registered)."""
     from spinup.task import register_catalog
-    from workflows.drawing_spinup import TASKS
+    from workflows.drawing_spinup import WORKFLOW
 
-    register_catalog(TASKS)
+    register_catalog(dict(WORKFLOW.tasks))
 
 
 # docs/rig-retarget-render.md, motion consistency over the 25 demo pairs (full motions, 30 frames/s): worst mean over
