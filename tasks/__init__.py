@@ -9,10 +9,11 @@
     style/       §3.4       the two stylisation U-Nets, their training, inference and encoding
     synth/       synthetic training data: procedural bipeds, sphere tracing, pen strokes
     baseline/    §4.2       the 2D ARAP baseline (AnimatedDrawings) the paper compares against
+    training/    the offline training jobs of the shipped networks (contour, keypoints, segmentation)
     evaluation/  metrics and evaluation tasks; stages never import it
     figures/     the paper's figures, composed from stage outputs; stages never import it
 
-Imports point one way: evaluation, figures -> stages -> common/blender -> the engine (`spinup.task`).
+Imports point one way: training, evaluation, figures -> stages -> common/blender -> the engine (`spinup.task`).
 `STAGES` names every task and its module; workflows hand it to the engine, which imports a
 module only when one of its tasks is first needed.
 """
@@ -22,9 +23,9 @@ STAGES: dict[str, str] = {
     "contour_mask": "tasks.image.contour_mask",
     "contour_mask_baseline": "tasks.image.contour_mask_baseline",
     "inpaint": "tasks.image.inpaint",
-    "train_contour": "tasks.image.train_contour",
-    "train_keypoints": "tasks.image.train_keypoints",
-    "train_segment": "tasks.image.train_segment",
+    "train_contour": "tasks.training.train_contour",
+    "train_keypoints": "tasks.training.train_keypoints",
+    "train_segment": "tasks.training.train_segment",
     "coarse_shape": "tasks.shape.coarse_shape",
     "cut": "tasks.shape.cut",
     "thin": "tasks.shape.thin",

@@ -64,8 +64,8 @@ def score_methods(cases: list[dict[str, Any]], low: float) -> dict[str, dict]:
 
 def synthetic_cases(data: Path) -> list[dict[str, Any]]:
     """Every sample under `data` prepared as at inference, with its kind."""
-    from tasks.image.train_keypoints import prepared_sample, read_keypoint_sample
     from tasks.synth.samples import synth_samples
+    from tasks.training.train_keypoints import prepared_sample, read_keypoint_sample
 
     out = []
     for s in synth_samples(data):

@@ -48,8 +48,8 @@ def test_without_pen_the_sheet_is_the_contour_alone() -> None:
 
 
 def test_synth_writes_pen_and_restroke_uses_it(tmp_path: Path) -> None:
-    from tasks.image.train_contour import load_arrays
     from tasks.synth.synth_bipeds import SynthBipedsParams, synth_bipeds
+    from tasks.training.train_contour import load_arrays
 
     synth_bipeds(TaskContext(out=tmp_path / "a"), SynthBipedsParams(start=7, count=2, resolution=128))
     synth_bipeds(TaskContext(out=tmp_path / "b"), SynthBipedsParams(start=7, count=2, resolution=128, pen=0.0))
@@ -129,7 +129,7 @@ def test_real_scores_by_hand() -> None:
 def test_fine_tuning_starts_from_init(tmp_path: Path) -> None:
     import torch
 
-    from tasks.image.train_contour import TrainContourParams, train_contour
+    from tasks.training.train_contour import TrainContourParams, train_contour
     from tests.unit.test_contour_model import TINY, write_standin
 
     data = write_standin(tmp_path / "data", [0, 1, 2, 3])

@@ -20,7 +20,7 @@ from spinup.task import TaskContext
 from tasks.common.scores import mask_scores, summarise
 from tasks.image.contour_mask import ContourMaskParams, contour_mask, load_model, predict
 from tasks.image.ffc_resnet import FORMAT, build
-from tasks.image.train_contour import TrainContourParams, train_contour
+from tasks.training.train_contour import TrainContourParams, train_contour
 
 TINY = dict(width=8, blocks=1, downsamples=2, max_width=16)  # small enough for a CPU test
 

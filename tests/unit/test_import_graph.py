@@ -1,6 +1,6 @@
 """The import graph of spinup/, store/, tasks/ and workflows/, read with `ast`: no cycles (function-level
 imports included), no reach-ins to another module's private names, and imports only down the layers
-store <- spinup <- tasks stages <- tasks.evaluation / tasks.figures <- workflows (docs/architecture.md)."""
+store <- spinup <- tasks stages <- tasks.training / tasks.evaluation / tasks.figures <- workflows (docs/architecture.md)."""
 
 from __future__ import annotations
 
@@ -105,12 +105,13 @@ def cycles(edges: dict[str, dict[str, int]]) -> list[frozenset[str]]:
 
 
 def layer(module: str) -> int:
-    """0 store, 1 the engine, 2 stages, 3 evaluation and figures, 4 workflows: a module imports only its layer or below."""
+    """0 store, 1 the engine, 2 stages, 3 training, evaluation and figures, 4 workflows: a module imports only its
+    layer or below."""
     if module.split(".")[0] == "store":
         return 0
     if module.split(".")[0] == "spinup":
         return 1
-    if module.startswith(("tasks.evaluation", "tasks.figures")):
+    if module.startswith(("tasks.training", "tasks.evaluation", "tasks.figures")):
         return 3
     return 2 if module.split(".")[0] == "tasks" else 4
 

@@ -65,7 +65,7 @@ def write_samples(root: Path, count: int, seed: int = 0) -> Path:
 
 
 def test_import_does_not_load_torch() -> None:
-    code = ("import sys, tasks.image.keypoint_net, tasks.image.train_keypoints, tasks.evaluation.eval_keypoints, "
+    code = ("import sys, tasks.image.keypoint_net, tasks.training.train_keypoints, tasks.evaluation.eval_keypoints, "
             "tasks.evaluation.joint_scores, tasks.image.prepare; assert 'torch' not in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
 
@@ -116,7 +116,7 @@ def test_decode_and_pixel_mapping() -> None:
 
 
 def test_augment_keeps_joints_on_the_body() -> None:
-    from tasks.image.train_keypoints import TrainKeypointsParams, augment, targets
+    from tasks.training.train_keypoints import TrainKeypointsParams, augment, targets
 
     rng = np.random.default_rng(3)
     p = TrainKeypointsParams(mask_jitter=0.0)
@@ -136,7 +136,7 @@ def test_augment_keeps_joints_on_the_body() -> None:
 def test_training_crop_is_prepares() -> None:
     from tasks.common.raster import read_mask, read_rgba
     from tasks.image.prepare import prepare_arrays
-    from tasks.image.train_keypoints import crop_like_prepare
+    from tasks.training.train_keypoints import crop_like_prepare
 
     rgb, _ = read_rgba(CHAR1 / "texture.png", "drawing")
     mask = read_mask(CHAR1 / "mask.png", "mask")
@@ -150,7 +150,7 @@ def test_tiny_training_lowers_the_loss() -> None:
     import torch
 
     from tasks.image.keypoint_net import build
-    from tasks.image.train_keypoints import TrainKeypointsParams, heatmap_loss, make_batch
+    from tasks.training.train_keypoints import TrainKeypointsParams, heatmap_loss, make_batch
 
     torch.manual_seed(0)
     rng = np.random.default_rng(0)
@@ -176,7 +176,7 @@ def test_tiny_training_lowers_the_loss() -> None:
 
 
 def _train(out: Path, data: Path, seed: int) -> dict:
-    from tasks.image.train_keypoints import TrainKeypointsParams, train_keypoints
+    from tasks.training.train_keypoints import TrainKeypointsParams, train_keypoints
 
     out.mkdir(parents=True)
     p = TrainKeypointsParams(seed=seed, steps=4, batch=4, size=64, width=8, val_seeds=2, eval_every=2)

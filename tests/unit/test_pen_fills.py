@@ -53,8 +53,8 @@ def test_fills_are_painted_inside_the_parts_and_outlined() -> None:
 
 def test_filled_shapes_are_not_contour_and_survive_restroking(tmp_path: Path) -> None:
     from tasks.common.raster import read_gray, read_rgba
-    from tasks.image.train_contour import load_arrays, restroke
     from tasks.synth.synth_bipeds import SynthBipedsParams, synth_bipeds
+    from tasks.training.train_contour import load_arrays, restroke
 
     p = SynthBipedsParams(start=20, count=3, resolution=256, filled=1.0)
     synth_bipeds(TaskContext(out=tmp_path / "f"), p)

@@ -48,7 +48,7 @@ def write_photos(root: Path, count: int, seed: int = 0) -> Path:
 
 
 def test_import_does_not_load_torch() -> None:
-    code = ("import sys, tasks.image.segment_net, tasks.image.train_segment, tasks.evaluation.eval_segment, "
+    code = ("import sys, tasks.image.segment_net, tasks.training.train_segment, tasks.evaluation.eval_segment, "
             "workflows.segment_training; assert 'torch' not in sys.modules and 'numpy' not in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
 
@@ -89,8 +89,8 @@ def test_a_few_steps_lower_the_loss(tmp_path: Path) -> None:
     import torch
 
     from tasks.image.segment_net import build
-    from tasks.image.train_segment import TrainSegmentParams, load_samples, make_batch, seg_loss
     from tasks.synth.samples import synth_samples
+    from tasks.training.train_segment import TrainSegmentParams, load_samples, make_batch, seg_loss
 
     torch.manual_seed(0)
     torch.set_num_threads(1)
@@ -116,7 +116,7 @@ def test_a_few_steps_lower_the_loss(tmp_path: Path) -> None:
 def test_train_task_writes_loadable_weights(tmp_path: Path, monkeypatch) -> None:
     from spinup.task import TaskContext
     from tasks.image.segment_net import segment_net
-    from tasks.image.train_segment import TrainSegmentParams, train_segment
+    from tasks.training.train_segment import TrainSegmentParams, train_segment
 
     monkeypatch.setenv("SPINUP_THREADS", "1")
     data = write_photos(tmp_path / "data", 8)
