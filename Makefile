@@ -8,7 +8,7 @@ JOBS   ?= 2
 VIEWER := spinup/viewer
 VIEWER_JS := $(VIEWER)/dist/viewer.js
 
-.PHONY: install viewer browser demo paper lint test test-all regress regress-update bench weights weights-keypoints weights-segment weights-style eval-contour clean-store
+.PHONY: install viewer browser demo paper lint test-fast test test-all regress regress-update bench weights weights-keypoints weights-segment weights-style eval-contour clean-store
 
 install: $(STAMP) $(VIEWER_JS)
 
@@ -52,10 +52,17 @@ demo: $(STAMP) $(VIEWER_JS)
 	@echo "animations: $(CURDIR)/out/demo/animations/CHAR/MOTION/CAMERA.gif|.mp4 (every stage: out/demo/<target>/<task>/; store: $(CURDIR)/.spinup)"
 	@echo "report (3D viewer, drawings, clips): file://$(CURDIR)/out/demo/report/index.html"
 
-# ruff's pyflakes, isort, bugbear and pyupgrade rules ([tool.ruff] in pyproject.toml; docs/architecture.md).
+# ruff's pyflakes, isort, bugbear and pyupgrade rules ([tool.ruff] in pyproject.toml), then mypy on spinup/
+# and store/ ([tool.mypy]); docs/architecture.md, "Lint".
 lint: $(STAMP)
 	$(PY) -m ruff check .
+	$(PY) -m mypy
 
+# The development tier: tests/unit without the slow and heavy tests (tests/conftest.py, HEAVY); ~3 min here.
+test-fast: $(STAMP)
+	$(PY) -m pytest -q tests/unit -m "not slow and not heavy"
+
+# The full tier, what CI runs (.ci/run): every test but the slow ones (unit, engine, browser, regress).
 test: $(STAMP) $(VIEWER_JS) browser
 	$(PY) -m pytest -q -m "not slow"
 

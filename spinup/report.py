@@ -2,7 +2,7 @@
 
 The page knows no stage: for every task of the job it shows the key, whether it is built, its
 seconds, parameters and log, and its output files by kind (images and GIFs inline, MP4s as
-videos, small JSON/text inline). A workflow that names a drawing, a model and clips (`VIEWER`)
+videos, small JSON/text inline). A workflow that names a drawing, a model and clips (its `Workflow(viewer=...)`)
 also gets, per character, the drawing | a 3D viewer of each animated model | the clips
 (spinup/report_viewer.py). Everything it shows is copied under DIR, linked relatively, and
 nothing is fetched from elsewhere (no scripts, fonts or styles from a network).
@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import html
 import json
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -140,12 +141,12 @@ PREVIEW_NOTE = ("<p class='preview'><b>Preview.</b> The stylisation nets were no
                 "steps). Remove the preset for clips fine-tuned to each drawing's style.</p>")
 
 
-def is_preview(nodes) -> bool:
+def is_preview(nodes: Iterable[Any]) -> bool:
     """Whether any of `nodes` is a style training with 0 steps: the clips come from the prior untouched."""
     return any(n.task in ("train_texture", "train_outline") and getattr(n.params, "steps", 1) == 0 for n in nodes)
 
 
-def render_html(job_path: Path, rows: list[Row], panels: list[viewer.Panel] = (), live: bool = False,
+def render_html(job_path: Path, rows: list[Row], panels: Sequence[viewer.Panel] = (), live: bool = False,
                 preview: bool = False) -> str:
     """Return the report page for `rows` (and the characters' viewer `panels`), grouped by the first part
     of each target; `live`: the viewer script is there; `preview`: say the nets are the untrained prior."""

@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from spinup.errors import CorruptObjectError, JobError, StoreError, shown
 from spinup.graph import Graph, Node
-from spinup.job import Job, load_job, workflow_module
+from spinup.job import Job, load_job, workflow
 from spinup.scheduler import Outcome, Planner, Scheduler
 from store import Store, hash_bytes
 
@@ -32,7 +32,7 @@ class Loaded:
         return hash_bytes((base + (f"|{self.variant}" if self.variant else "")).encode())[:16]
 
 
-def load(job_path: Path | str, targets: list[str] = (), until: str | None = None,
+def load(job_path: Path | str, targets: Sequence[str] = (), until: str | None = None,
          **overrides: Any) -> Loaded:
     """Parse the job (with top-level keys replaced by `overrides`), build its graph, select targets."""
     from store.objects import canonical_json
@@ -42,7 +42,7 @@ def load(job_path: Path | str, targets: list[str] = (), until: str | None = None
     if overrides:
         job = job.model_copy(update=overrides)
         variant = hash_bytes(canonical_json(job.model_dump(mode="json")))[:16]
-    graph = workflow_module(job).build(job)
+    graph = workflow(job).build(job)
     return Loaded(job, graph, graph.select(targets, until), variant)
 
 
@@ -166,7 +166,7 @@ def explain(loaded: Loaded, store: Store) -> list[tuple[Node, str, str]]:
     for node in loaded.nodes:
         o = done[node.id]
         if o.status == "cached":
-            rows.append((node, "cached", f"up to date (key {o.key[:8]})"))
+            rows.append((node, "cached", f"up to date (key {(o.key or '')[:8]})"))
             continue
         old = store.actions.read(prev[node.id]) if node.id in prev else None
         rows.append((node, "would run", _diff(node, o, old, done)))
@@ -174,17 +174,18 @@ def explain(loaded: Loaded, store: Store) -> list[tuple[Node, str, str]]:
 
 
 def export(loaded: Loaded, store: Store, dest: Path) -> tuple[list[Path], list[Node]]:
-    """Copy finished outputs to ``dest/<target>/<task>/`` and the workflow's EXPORTS to their readable
+    """Copy finished outputs to ``dest/<target>/<task>/`` and the workflow's exports to their readable
     paths; return (files written, nodes not built).
 
     Each file is written atomically (a temp file renamed over the old one), never through a
     symlink found under `dest` and never outside it."""
     if not store.exists():
         raise StoreError(f"no store at {store.root}; run spinup make first")
-    exports = getattr(workflow_module(loaded.job), "EXPORTS", {})
+    exports = workflow(loaded.job).exports
     planned = readable_paths(loaded.graph, exports)  # every clash is refused before anything is written
     done = Planner(store).probe(loaded.nodes)
-    written, missing = [], []
+    written: list[Path] = []
+    missing: list[Node] = []
     dest = Path(dest)
     for node in loaded.nodes:
         o = done[node.id]
@@ -192,25 +193,26 @@ def export(loaded: Loaded, store: Store, dest: Path) -> tuple[list[Path], list[N
             missing.append(node)
             continue
         prefix = f"{node.target}/{node.task}"
+        entries = (o.outputs or {}).get("entries", {})  # a cached outcome always has its outputs
         try:
-            store.objects.materialize({f"{prefix}/{rel}": m for rel, m in o.outputs["entries"].items()}, dest,
+            store.objects.materialize({f"{prefix}/{rel}": m for rel, m in entries.items()}, dest,
                                       link=False)
         except CorruptObjectError:  # quarantined by materialize: not built any more, the next make rebuilds it
             missing.append(node)
             continue
-        written.extend(dest / prefix / rel for rel in o.outputs["entries"])
+        written.extend(dest / prefix / rel for rel in entries)
         written.extend(_readable_copies(planned.get(node.id, {}), dest / prefix, dest))
     return written, missing
 
 
 def readable_path(pattern: str, target: str) -> str:
-    """Fill an EXPORTS pattern from a target as written: {target} is the target ("char1/jumping_jacks/
+    """Fill an exports pattern from a target as written: {target} is the target ("char1/jumping_jacks/
     front"), {parent} all of it but the last part, {leaf} the last part."""
     parent, _, leaf = target.rpartition("/")
     return "/".join(part for part in pattern.format(target=target, parent=parent, leaf=leaf).split("/") if part)
 
 
-def readable_paths(graph: Graph, exports: dict[str, dict[str, str]]) -> dict[str, dict[str, str]]:
+def readable_paths(graph: Graph, exports: Mapping[str, Mapping[str, str]]) -> dict[str, dict[str, str]]:
     """Return {node id: {output file: readable path}} for every node of the graph, or raise JobError when
     two would share a path, one path is a folder of another, or a path lies in the tree of a target.
 

@@ -27,11 +27,12 @@ from pydantic import Field
 
 from spinup.graph import Graph, Node
 from spinup.job import Character, Job
-from tasks import STAGES as TASKS  # noqa: F401  (handed to the engine: task name -> module)
+from spinup.workflow import Workflow
+from tasks import STAGES
 from tasks.evaluation.eval_style_novel import METHODS, VIEWS
 from workflows import drawing_spinup
 from workflows.contour_training import HeldoutOptions, Seeds, parse_seeds, synth_chunks
-from workflows.presets import PRESETS  # noqa: F401  (the presets a job may pick)
+from workflows.presets import PRESETS
 
 JOB = Path(__file__).resolve().parent / "style_novel.toml"
 # view -> (pose of novel_pose, render azimuth in degrees): synth_bipeds.VIEWS, in our camera's convention
@@ -177,6 +178,9 @@ def novel_table(doc: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+WORKFLOW = Workflow(build, tasks=STAGES, presets=PRESETS)
+
+
 PRIOR_JOB = JOB.with_name("style_prior.toml")
 
 
@@ -211,6 +215,7 @@ def main(argv: list[str] | None = None) -> None:
             dest = args.out / f"{role}.pt" if args.out else drawing_spinup.STYLE_PRIOR[role]
             copy_file(Path(tmp) / "weights.pt", dest)
         print(f"{role}: {dest}")
+
 
 
 if __name__ == "__main__":

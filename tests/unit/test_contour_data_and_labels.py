@@ -1,4 +1,4 @@
-"""Issue 12: interior pen linework in the synthetic data, stick parts kept by inpainting, scoring
+"""Interior pen linework in the synthetic data, stick parts kept by inpainting, scoring
 against the hand-labelled real drawings."""
 
 from __future__ import annotations
@@ -48,8 +48,8 @@ def test_without_pen_the_sheet_is_the_contour_alone() -> None:
 
 
 def test_synth_writes_pen_and_restroke_uses_it(tmp_path: Path) -> None:
-    from tasks.image.train_contour import load_arrays
     from tasks.synth.synth_bipeds import SynthBipedsParams, synth_bipeds
+    from tasks.training.train_contour import load_arrays
 
     synth_bipeds(TaskContext(out=tmp_path / "a"), SynthBipedsParams(start=7, count=2, resolution=128))
     synth_bipeds(TaskContext(out=tmp_path / "b"), SynthBipedsParams(start=7, count=2, resolution=128, pen=0.0))
@@ -101,7 +101,7 @@ def test_labels_are_committed_for_every_bundled_drawing() -> None:
 
 @pytest.mark.slow
 def test_labels_regenerate_from_the_drawings() -> None:
-    from tests.fixtures.contour_labels.make_labels import label
+    from tools.contour_labels.make_labels import label
 
     for name in REAL:
         _, _, mc = label(name)
@@ -129,7 +129,7 @@ def test_real_scores_by_hand() -> None:
 def test_fine_tuning_starts_from_init(tmp_path: Path) -> None:
     import torch
 
-    from tasks.image.train_contour import TrainContourParams, train_contour
+    from tasks.training.train_contour import TrainContourParams, train_contour
     from tests.unit.test_contour_model import TINY, write_standin
 
     data = write_standin(tmp_path / "data", [0, 1, 2, 3])
@@ -149,7 +149,7 @@ def test_weight_interpolation_moves_every_float_tensor_and_keeps_counters():
     """The weight blend (tests/fixtures/contour_labels/interpolate.py): alpha 0 and 1 give the two ends."""
     import torch
 
-    from tests.fixtures.contour_labels.interpolate import interpolate
+    from tools.contour_labels.interpolate import interpolate
 
     def doc(v):
         return {"format": "f", "config": {"a": 1},
