@@ -85,6 +85,9 @@ bench: $(STAMP)
 	$(PY) -m tests.bench.temporal
 	$(PY) -m tests.bench.framing
 	$(PY) -m tests.bench.prepare --json out/bench/prepare.json
+	$(PY) -m tests.bench.nets
+	$(PY) -m tests.bench.first_clip tests/bench/first_clip_preview.toml
+	$(PY) -m tests.bench.first_clip tests/bench/first_clip_default.toml
 
 # Reproduce the shipped contour-detector weights (synthetic data -> train -> evaluate, all cached).
 weights: $(STAMP)

@@ -136,16 +136,16 @@ def lay_stroke(o: np.ndarray, edge: np.ndarray, mask: np.ndarray, stroke: dict,
 
     alpha = mask.astype(np.float32)
     out = o.astype(np.float32)
-    if stroke.get("found") and strength > 0:
+    if stroke.get("found"):
         width, offset = float(stroke["width"]), float(stroke.get("offset", 0.0))
         colour = np.asarray(stroke["colour"], np.float32)
         # the band where the drawing's outline lies: `width` wide, `offset` inside the silhouette's edge
         cover = np.clip(width / 2 + 0.5 - np.abs(signed_edge_distance(edge, mask) - offset), 0.0, 1.0)
-        # where the net drew the stroke (about as dark as the drawing's), it stays as the net shaped it;
-        # beyond the silhouette the net saw no body, so what it painted there is paper
+        # where the net drew the stroke (about as dark as the drawing's), it stays as the net shaped it; on
+        # the body `strength` of the stroke is laid (a surface point's colour then changes as the view turns);
+        # beyond the silhouette there is no surface and the net saw no body there, so the stroke goes in whole
         missing = np.clip((luminance(out) - luminance(colour)) / max(float(stroke["darkness"]), 1.0), 0.0, 1.0)
-        need = np.where(mask, np.clip((missing - KEEP) / (1.0 - KEEP), 0.0, 1.0), 1.0)
-        a = cover * strength * need
+        a = cover * np.where(mask, strength * np.clip((missing - KEEP) / (1.0 - KEEP), 0.0, 1.0), 1.0)
         out = out * (1 - a[..., None]) + colour * a[..., None]
         alpha = np.maximum(alpha, a)
     return (np.clip(np.rint(out), 0, 255).astype(np.uint8),

@@ -39,8 +39,9 @@ class StylizeParams(Params):
                                 "pixels of the drawing")
     alpha_grow: int = Field(0, ge=0, description="dilate the frame mask by this much for the alpha of O (strokes "
                                                   "overhang the silhouette), pixels")
-    outline: float = Field(1.0, ge=0, le=1, description="share of the drawing's stroke colour laid along G_edge "
-                           "where the nets painted lighter (needs the `strokes` input; 0 = the nets alone), fraction")
+    outline: float = Field(0.5, ge=0, le=1, description="share of the drawing's stroke colour laid along G_edge on "
+                           "the body where the nets left it out (beyond the silhouette it is laid whole; needs the "
+                           "`strokes` input), fraction")
     false_ink: bool = Field(True, description="take back to O' the paint O darkens farther than a stroke from any "
                             "G_edge (needs `strokes`), flag")
 

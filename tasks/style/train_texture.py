@@ -84,7 +84,7 @@ class TrainTextureParams(StyleTrainParams):
 # The authors' settings (DrawingSpinUp configs), for comparison runs: TrainTextureParams(**PAPER_TEXTURE).
 PAPER_COMMON = dict(width=32, blocks=7, k_outer=7, smoothers=2, residual=False, steps=10000, batch=40, lr=4e-4,
                     weight_decay=1e-5, w_l1=4.0, w_adv=0.5, w_perc=6.0, perceptual="random", holdout=0.0,
-                    rot90=False, bf16=False)
+                    rot90=False, bf16=False, from_prior=False)  # the prior is a width-8 net
 PAPER_TEXTURE = dict(PAPER_COMMON, ric="all")
 
 

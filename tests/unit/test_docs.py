@@ -27,7 +27,7 @@ def _pages() -> list[Path]:
 
 # The stylisation and speed pages are being rewritten to at most STYLE_MAX together; the rest of
 # docs/ keeps to DOCS_MAX - STYLE_MAX. Once they are, the total holds as well and the xfail lapses.
-STYLE_PAGES = ("stylisation.md", "stylisation-measurements.md", "speed.md")
+STYLE_PAGES = ("stylisation.md", "speed.md")
 STYLE_MAX = 35_000
 
 

@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from spinup.errors import InputError
+from spinup.errors import InputError, JobError
+from spinup.graph import Source
 from workflows.drawing_spinup import STYLE_PRIOR
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
@@ -81,15 +82,21 @@ def test_the_shipped_prior_is_small_and_loads_into_the_default_nets():
         assert prior_state(STYLE_PRIOR[role], params.net_config(), role)
 
 
-def _keys(job: Path, **options) -> dict[str, str]:
-    """Every node's cache key for `job` with `options` (nothing is built)."""
-    from spinup import runs
-    from spinup.scheduler import Planner
-    from store import Store
+def _readers_of_the_prior(loaded) -> set[str]:
+    """Tasks of the nodes that read the style prior, directly or through another node."""
+    nodes = list(loaded.graph.nodes.values())
+    reads: dict[str, bool] = {}
 
-    loaded = runs.load(job, [], options=options) if options else runs.load(job, [])
-    done = Planner(Store(job.parent / "store")).probe(loaded.nodes)
-    return {nid: o.key for nid, o in done.items()}
+    def reads_prior(n) -> bool:
+        if n.id not in reads:
+            reads[n.id] = False
+            for v in n.inputs.values():
+                for x in (v if isinstance(v, list) else [v]):
+                    if isinstance(x, Source) and x.role == "options.style_prior" or hasattr(x, "inputs") and reads_prior(x):
+                        reads[n.id] = True
+        return reads[n.id]
+
+    return {n.task for n in nodes if reads_prior(n)}
 
 
 @pytest.fixture()
@@ -103,18 +110,27 @@ def job(tmp_path: Path) -> Path:
     return tmp_path / "job.toml"
 
 
-def test_a_retrained_prior_re_keys_exactly_the_style_tasks(job: Path):
-    prior = job.parent / "prior"
-    prior.mkdir()
+def test_the_prior_is_an_input_of_exactly_the_style_tasks(job: Path):
+    from spinup import runs
+
+    loaded = runs.load(job, [])
+    priors = {n.task: n.inputs["prior"] for n in loaded.graph.nodes.values() if n.task.startswith("train_")}
+    assert {t: s.path for t, s in priors.items()} == {"train_texture": STYLE_PRIOR["texture"],
+                                                      "train_outline": STYLE_PRIOR["outline"]}
+    # a file input: its content is in the key, so a retrained prior re-keys these and nothing upstream
+    assert _readers_of_the_prior(loaded) == {"train_texture", "train_outline", "stylize", "encode"}
+    folder = job.parent / "prior"
+    folder.mkdir()
     for role, path in STYLE_PRIOR.items():
-        shutil.copy(path, prior / f"{role}.pt")
-    same = _keys(job, style_prior=str(prior))
-    assert same == _keys(job)  # a copy of the shipped prior is the shipped prior: content, not path
-    (prior / "outline.pt").write_bytes((prior / "outline.pt").read_bytes() + b"\0")
-    moved = {nid.split(":")[-1] for nid, k in _keys(job, style_prior=str(prior)).items() if k != same[nid]}
-    assert moved == {"train_outline", "stylize", "encode"}
-    none = {nid.split(":")[-1] for nid, k in _keys(job, style_prior="none").items() if k != same[nid]}
-    assert none == {"train_texture", "train_outline", "stylize", "encode"}
+        shutil.copy(path, folder / f"{role}.pt")
+    own = runs.load(job, [], options={"style_prior": str(folder)})
+    assert {n.inputs["prior"].path for n in own.graph.nodes.values() if n.task.startswith("train_")} == {
+        folder / "texture.pt", folder / "outline.pt"}
+    none = runs.load(job, [], options={"style_prior": "none"})
+    assert _readers_of_the_prior(none) == set()
+    (folder / "outline.pt").unlink()
+    with pytest.raises(JobError, match=r"options.style_prior.*outline.pt not found"):
+        runs.load(job, [], options={"style_prior": str(folder)})
 
 
 def test_the_preview_preset_trains_nothing_and_keeps_the_rest_of_the_chain(job: Path):
