@@ -21,7 +21,7 @@ def masked_psnr(a, b, mask) -> float:
     return float(10 * np.log10(255.0 ** 2 / max(err, 1e-9)))
 
 CHAR_TASKS = {"prepare", "contour_mask", "inpaint", "coarse_shape", "cut", "thin", "colorize", "rig", "keyframe",
-              "train_texture", "train_outline"}
+              "train_texture", "train_outline", "outline_stroke"}
 MOTION_TASKS = {"read_motion", "retarget", "render", "stylize", "encode"}
 
 
