@@ -114,6 +114,21 @@ def draw_outline(o: np.ndarray, o1: np.ndarray, edge: np.ndarray, mask: np.ndarr
     return lay_stroke(o, edge, mask, stroke, strength)
 
 
+def box(mask: np.ndarray, edge: np.ndarray, stroke: dict) -> tuple[slice, slice]:
+    """Rows and columns of the (R, R) `mask` and `edge` pixels grown by the stroke's reach: outside it the
+    gate changes nothing, and inside it every distance to G_edge is the whole frame's (all edges lie inside)."""
+    import numpy as np
+
+    any_ = mask | edge
+    rows, cols = np.flatnonzero(any_.any(1)), np.flatnonzero(any_.any(0))
+    if not len(rows):
+        return slice(0, 0), slice(0, 0)
+    pad = int(np.ceil(float(stroke["width"]) / 2 + float(stroke.get("offset", 0.0)) + 2))
+    h, w = mask.shape
+    return (slice(max(0, rows[0] - pad), min(h, rows[-1] + 1 + pad)),
+            slice(max(0, cols[0] - pad), min(w, cols[-1] + 1 + pad)))
+
+
 def remove_false_ink(o: np.ndarray, o1: np.ndarray, edge: np.ndarray, mask: np.ndarray, rest_z: np.ndarray,
                      stroke: dict) -> np.ndarray:
     """Take (R, R, 3) uint8 `o` back to U_texture's `o1` where it is darker by more than FALSE_INK_DROP levels,

@@ -87,7 +87,7 @@ def stylize(ctx: TaskContext, params: StylizeParams, frames: Path, texture: Path
     import numpy as np
 
     from tasks.common.frames import read_frame, read_index, rest_points, write_fast_png
-    from tasks.style.outline_stroke import lay_stroke, read_stroke, remove_false_ink
+    from tasks.style.outline_stroke import box, lay_stroke, read_stroke, remove_false_ink
     from tasks.style.style_net import warn_bf16
     from tasks.style.style_training import load_weights
     from tasks.style.temporal import stabilise
@@ -116,13 +116,18 @@ def stylize(ctx: TaskContext, params: StylizeParams, frames: Path, texture: Path
         got = [read_frame(Path(frames), i, depth_scale) for i in ids]
         o1, o2 = stylize_frames(tex, outl, got, params.bf16, params.batch, params.alpha_grow if params.crop else None)
         for i, f, a, b in zip(ids, got, o1, o2):
+            if stroke is not None:
+                win = box(f.mask, f.edge, stroke)  # the gate's reach: outside it nothing changes
             if stroke is not None and params.false_ink:  # before the blend, which steadies what it leaves
-                b = remove_false_ink(b, a, f.edge, f.mask, f.rest_z, stroke)
+                b = b.copy()
+                b[win] = remove_false_ink(b[win], a[win], f.edge[win], f.mask[win], f.rest_z[win], stroke)
             if params.temporal:
                 b, memory = stabilise(b, rest_points(f) * side, f.mask, f.edge, memory, params.temporal,
                                       params.temporal_tol, params.temporal_band)
             if stroke is not None:  # after it: outlines belong to the view, not to the surface
-                b, alpha = lay_stroke(b, f.edge, f.mask, stroke, params.outline)
+                alpha = f.mask.astype(np.uint8) * 255
+                b = b.copy()
+                b[win], alpha[win] = lay_stroke(b[win], f.edge[win], f.mask[win], stroke, params.outline)
             else:
                 alpha = f.mask.astype(np.uint8) * 255
             if params.alpha_grow:

@@ -99,3 +99,24 @@ def test_dark_paint_far_from_edges_goes_on_the_back_half_only():
     assert np.abs(gone[blot].astype(int) - o1[blot].astype(int)).max() <= 1
     assert false_ink(o, o1, _edge(mask), mask) == pytest.approx(blot.sum() / mask.sum(), abs=1e-4)
     assert false_ink(gone, o1, _edge(mask), mask) == 0.0
+
+
+def test_the_gate_on_its_box_is_the_gate_on_the_whole_frame():
+    from tasks.style.outline_stroke import box, lay_stroke, remove_false_ink
+
+    big = np.zeros((200, 240), bool)
+    big[40:168, 70:198] = _disc()  # the character away from the frame's middle
+    rng = np.random.default_rng(0)
+    o = rng.integers(0, 256, (200, 240, 3)).astype(np.uint8)
+    o1 = rng.integers(0, 256, (200, 240, 3)).astype(np.uint8)
+    rest_z = rng.uniform(0.4, 0.6, (200, 240)).astype(np.float32)
+    edge = _edge(big)
+    stroke = {"found": True, "colour": list(INK), "width": 3.0, "offset": 1.0, "darkness": 150.0}
+    full = remove_false_ink(o, o1, edge, big, rest_z, stroke)
+    full_rgb, full_alpha = lay_stroke(full, edge, big, stroke, 0.5)
+    win = box(big, edge, stroke)
+    part = o.copy()
+    part[win] = remove_false_ink(o[win], o1[win], edge[win], big[win], rest_z[win], stroke)
+    alpha = big.astype(np.uint8) * 255
+    part[win], alpha[win] = lay_stroke(part[win], edge[win], big[win], stroke, 0.5)
+    assert np.array_equal(part, full_rgb) and np.array_equal(alpha, full_alpha)
