@@ -9,8 +9,6 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-import pytest
-
 ROOT = Path(__file__).resolve().parents[2]
 README_MAX = 10_000
 DOCS_MAX = 120_000
@@ -25,8 +23,7 @@ def _pages() -> list[Path]:
     return [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 
 
-# The stylisation and speed pages are being rewritten to at most STYLE_MAX together; the rest of
-# docs/ keeps to DOCS_MAX - STYLE_MAX. Once they are, the total holds as well and the xfail lapses.
+# The stylisation and speed pages keep to STYLE_MAX together, the rest of docs/ to DOCS_MAX - STYLE_MAX.
 STYLE_PAGES = ("stylisation.md", "speed.md")
 STYLE_MAX = 35_000
 
@@ -45,9 +42,9 @@ def test_docs_size_outside_the_stylisation_pages():
     assert rest <= DOCS_MAX - STYLE_MAX, f"docs/*.md but {STYLE_PAGES} are {rest} bytes; at most {DOCS_MAX - STYLE_MAX}"
 
 
-@pytest.mark.xfail(sum(_sizes().get(n, 0) for n in STYLE_PAGES) > STYLE_MAX, strict=False,
-                   reason=f"{', '.join(STYLE_PAGES)} are being rewritten to at most {STYLE_MAX} bytes together")
 def test_docs_size():
+    style = sum(_sizes().get(n, 0) for n in STYLE_PAGES)
+    assert style <= STYLE_MAX, f"docs/{' and '.join(STYLE_PAGES)} are {style} bytes together; at most {STYLE_MAX}"
     docs = _sizes()
     total = sum(docs.values())
     biggest = ", ".join(f"{n} {s}" for n, s in sorted(docs.items(), key=lambda kv: -kv[1])[:4])
