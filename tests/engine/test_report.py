@@ -26,7 +26,7 @@ def built(tmp_path_factory) -> Path:
 
 def test_report_lists_every_task_and_copies_what_it_shows(built: Path):
     out = spinup("report", "job.toml", "rep", cwd=built).stdout
-    assert "22 tasks, 22 built" in out  # 11 per character, 5 per motion, 1 read_motion per motion
+    assert "23 tasks, 23 built" in out  # 12 per character, 5 per motion, 1 read_motion per motion
     page = (built / "rep" / "index.html").read_text()
     for task in ("prepare", "contour_mask", "inpaint", "colorize", "rig", "train_outline", "render", "encode"):
         assert f">{task} <" in page, task
