@@ -1,12 +1,8 @@
 """What a workflow module hands the engine: one `Workflow` object, named `WORKFLOW` at module level.
 
-    from spinup.workflow import Workflow
-    from tasks import STAGES
-    from workflows.presets import PRESETS
-
-    def build(job: Job) -> Graph: ...
-
-    WORKFLOW = Workflow(build, tasks=STAGES, presets=PRESETS, exports=EXPORTS)
+A workflow module defines `build(job) -> Graph` and ends with
+`WORKFLOW = Workflow(build, tasks=..., presets=..., exports=...)`, passing the task catalog
+(`tasks.STAGES`) and its presets; the engine itself never imports either.
 
 The engine reads nothing else of the module (`spinup.job.workflow`)."""
 
