@@ -104,16 +104,6 @@ def measure_stroke(drawing: np.ndarray, edge: np.ndarray, mask: np.ndarray, defa
             "darkness": round(float(paper - luminance(colour)), 1)}
 
 
-def draw_outline(o: np.ndarray, o1: np.ndarray, edge: np.ndarray, mask: np.ndarray, rest_z: np.ndarray,
-                 stroke: dict, strength: float, false_ink: bool) -> tuple[np.ndarray, np.ndarray]:
-    """Gate stylised frame `o` by G_edge (module doc): remove_false_ink, then lay_stroke; returns (R, R, 3)
-    uint8 colour and (R, R) uint8 alpha. `o1` is U_texture's O', `rest_z` (R, R) the rest-pose depth of
-    each pixel's surface point (0.5 = the body's middle plane, larger = its front half)."""
-    if false_ink:
-        o = remove_false_ink(o, o1, edge, mask, rest_z, stroke)
-    return lay_stroke(o, edge, mask, stroke, strength)
-
-
 def box(mask: np.ndarray, edge: np.ndarray, stroke: dict) -> tuple[slice, slice]:
     """Rows and columns of the (R, R) `mask` and `edge` pixels grown by the stroke's reach: outside it the
     gate changes nothing, and inside it every distance to G_edge is the whole frame's (all edges lie inside)."""

@@ -8,10 +8,15 @@ import numpy as np
 import pytest
 
 from tasks.evaluation.style_scores import false_ink
-from tasks.style.outline_stroke import draw_outline, luminance, measure_stroke
+from tasks.style.outline_stroke import lay_stroke, luminance, measure_stroke, remove_false_ink
 
 R = 128
 INK = (40, 30, 120)  # a dark blue pen
+
+
+def _gate(o, o1, edge, mask, rest_z, stroke, strength):
+    """What stylize does to a frame (without its box): false ink taken back, then the stroke laid."""
+    return lay_stroke(remove_false_ink(o, o1, edge, mask, rest_z, stroke), edge, mask, stroke, strength)
 
 
 def _disc(r: int = 40) -> np.ndarray:
@@ -54,7 +59,7 @@ def test_no_stroke_along_the_outline_is_said_and_nothing_is_drawn():
     assert not doc["found"]
     o = img.copy()
     rest_z = np.full((R, R), 0.6, np.float32)
-    out, alpha = draw_outline(o, o, _edge(mask), mask, rest_z, doc, 1.0, True)
+    out, alpha = _gate(o, o, _edge(mask), mask, rest_z, doc, 1.0)
     assert np.array_equal(out, o) and np.array_equal(alpha > 0, mask)
 
 
@@ -64,7 +69,7 @@ def test_a_missing_outline_is_drawn_half_beyond_the_silhouette_and_the_alpha_gro
     body = np.full((R, R, 3), 245, np.uint8)
     body[mask] = (235, 190, 150)  # the nets painted no outline at all
     rest_z = np.full((R, R), 0.6, np.float32)
-    out, alpha = draw_outline(body, body, _edge(mask), mask, rest_z, stroke, 1.0, True)
+    out, alpha = _gate(body, body, _edge(mask), mask, rest_z, stroke, 1.0)
     ring_out = (cv2.dilate(mask.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0) & ~mask
     ring_in = mask & ~(cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0)
     assert luminance(out[ring_in]).mean() < 90 and luminance(out[ring_out]).mean() < 110
@@ -78,7 +83,7 @@ def test_the_nets_own_stroke_is_kept_where_they_drew_it():
     drawn = _drawing(mask, 2, 2)  # the nets drew the outline 2 px inside, as the drawing has it
     stroke = measure_stroke(drawn, _edge(mask), mask, 2.0)
     rest_z = np.full((R, R), 0.6, np.float32)
-    out, _ = draw_outline(drawn, drawn, _edge(mask), mask, rest_z, stroke, 1.0, True)
+    out, _ = _gate(drawn, drawn, _edge(mask), mask, rest_z, stroke, 1.0)
     inside = mask & ~(cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8), iterations=1) > 0)
     # no second line on the silhouette: its inner ring keeps the body colour it had
     assert np.abs(out[inside].astype(int) - drawn[inside].astype(int)).mean() < 25
@@ -93,8 +98,8 @@ def test_dark_paint_far_from_edges_goes_on_the_back_half_only():
     o[blot] = INK  # a blotch in the middle of the body, far from every edge
     stroke = {"found": True, "colour": list(INK), "width": 2.0, "offset": 0.0, "darkness": 150.0}
     front, back = np.full((R, R), 0.6, np.float32), np.full((R, R), 0.4, np.float32)
-    kept, _ = draw_outline(o, o1, _edge(mask), mask, front, stroke, 1.0, True)
-    gone, _ = draw_outline(o, o1, _edge(mask), mask, back, stroke, 1.0, True)
+    kept, _ = _gate(o, o1, _edge(mask), mask, front, stroke, 1.0)
+    gone, _ = _gate(o, o1, _edge(mask), mask, back, stroke, 1.0)
     assert np.array_equal(kept[blot], o[blot])  # the front is the drawing's own side: its lines stay
     assert np.abs(gone[blot].astype(int) - o1[blot].astype(int)).max() <= 1
     assert false_ink(o, o1, _edge(mask), mask) == pytest.approx(blot.sum() / mask.sum(), abs=1e-4)
